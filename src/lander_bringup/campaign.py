@@ -37,8 +37,9 @@ from lander_analysis.timing import figures_of_histogram, merge_histograms
 from lander_bringup.cli import HelpFormatter, campaign_failures, description
 from lander_bringup.run import add_timing_options, resolve_latency
 from lander_control.config import AllocationMethod, ReferenceMode
+from lander_control.gnc import DEFAULT_GNC, load_gnc
 from lander_core import files
-from lander_core.profile import DEFAULT_PROFILE
+from lander_core.profile import DEFAULT_PROFILE, load_profile
 from lander_core.scenario import load_scenario
 from lander_core.types import RunMode
 from lander_core.validate import ConfigError
@@ -73,6 +74,10 @@ EXTRA = (
     "fuel_planned_kg",
     "touchdown_speed_m_s",
     "miss_distance_m",
+    "touchdown_vertical_speed_m_s",
+    "touchdown_horizontal_speed_m_s",
+    "touchdown_tilt_deg",
+    "max_tilt_in_flight_deg",
 )
 #: Scheduling figures summed over a set's episodes (means: ``TIMING_MEANS``).
 TIMING_SUMS = ("deadline_misses", "clock_deadline_misses", "stale_ticks")
@@ -117,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--free-clock", action="store_true", help="fast mode: /clock runs free of the controller"
     )
     p.add_argument("--profile", default=None, help="vehicle profile for every input set")
+    p.add_argument(
+        "--gnc", default=DEFAULT_GNC, help="GNC selection: paper, improved or a YAML file"
+    )
     p.add_argument("--allocation", default=None, choices=[m.value for m in AllocationMethod])
     p.add_argument("--reference", default=None, choices=[m.value for m in ReferenceMode])
     p.add_argument(
@@ -184,7 +192,7 @@ def run_set(name: str, args, out: Path, domain_id: int, progress: Progress) -> d
         str(domain_id),
         "--quiet",
     ]
-    for flag in ("profile", "allocation", "reference", "latency"):
+    for flag in ("profile", "gnc", "allocation", "reference", "latency"):
         if getattr(args, flag):
             argv += [f"--{flag}", getattr(args, flag)]
     if not getattr(args, "bridge", False):
@@ -272,6 +280,28 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
         "| fuel used / planned (kg) | touchdown speed (m/s) | miss (m) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    touchdown = [
+        "",
+        "Touchdown (mean over the input set's episodes):",
+        "",
+        "| input set | landed | speed (m/s) | vertical (m/s) | horizontal (m/s) | tilt (deg) "
+        "| largest tilt in flight (deg) | fuel used / planned |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ratio = (
+            r["fuel_used_kg"] / r["fuel_planned_kg"]
+            if math.isfinite(r["fuel_used_kg"]) and r["fuel_planned_kg"]
+            else math.nan
+        )
+        touchdown.append(
+            f"| {r['input_set']} | {r['landed']}/{r['episodes']} | "
+            f"{_cell(r['touchdown_speed_m_s'], '.3f')} | "
+            f"{_cell(r['touchdown_vertical_speed_m_s'], '.3f')} | "
+            f"{_cell(r['touchdown_horizontal_speed_m_s'], '.3f')} | "
+            f"{_cell(r['touchdown_tilt_deg'], '.2f')} | {_cell(r['max_tilt_in_flight_deg'], '.1f')}"
+            f" | {_cell(ratio, '.3f')} |"
+        )
     for r in rows:
         lines.append(
             f"| {r['input_set']} | {_cell(r['rmse_position_m_kdtree'], '.2f')} | "
@@ -281,6 +311,7 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
             f"{_cell(r['fuel_used_kg'], '.1f')} / {_cell(r['fuel_planned_kg'], '.1f')} | "
             f"{_cell(r['touchdown_speed_m_s'], '.3f')} | {_cell(r['miss_distance_m'], '.3f')} |"
         )
+    lines += touchdown
     lines += ["", "Scheduling (over all the set's steps from release to touchdown):", ""]
     lines += timing_table(rows)
     (out / "table2.md").write_text("\n".join(lines) + "\n")
@@ -351,9 +382,12 @@ def describe(args: dict, *, n_sets: int, wall_s: float | None = None) -> str:
     if mode == "fast":
         text += f" x{args['rate']:g}"
         text += " (free clock)" if args.get("free_clock") else " (clock waits for the controller)"
+    words = args.get("gnc_words") or (
+        f"gnc {args.get('gnc') or 'paper'}, allocation {args.get('allocation') or 'slsqp'}, "
+        f"reference {args.get('reference') or 'kdtree'}"
+    )
     text += (
-        f", profile {args.get('profile') or DEFAULT_PROFILE}, allocation "
-        f"{args.get('allocation') or 'slsqp'}, reference {args.get('reference') or 'kdtree'}, "
+        f", profile {args.get('profile') or DEFAULT_PROFILE}, {words}, "
         f"time of flight {args.get('tof_flown') or args.get('tof', 'scenario')}"
     )
     if args.get("latency"):
@@ -459,10 +493,18 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.latency and args.mode == RunMode.REALTIME.value:
             raise ValueError("--latency injects a command age in lockstep or fast mode")
-        flown = [load_scenario(name).with_time_of_flight(args.tof) for name in names]
+        gnc = load_gnc(args.gnc)
+        config = gnc.controller_config(load_profile(args.profile or DEFAULT_PROFILE).name)
+        flown = [
+            gnc.apply(
+                load_scenario(name).with_time_of_flight(args.tof), config, time_of_flight=args.tof
+            )
+            for name in names
+        ]
         for name in names:
             resolve_latency(args.latency, set_name=name)
         args.tof_flown = tof_label(flown)
+        args.gnc_words = _gnc_words(args, args.profile or DEFAULT_PROFILE)
     except (ConfigError, ValueError) as exc:
         print(f"campaign: {exc}", file=sys.stderr)
         return 2
@@ -518,6 +560,23 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {line}")
     print(f"campaign: {progress.landed}/{progress.total} landed in {wall:.0f} s; results in {out}")
     return 0 if progress.landed == progress.total else 1
+
+
+def _gnc_words(args, profile: str) -> str:
+    """``gnc NAME, allocation A, reference R, attitude T``: what the controller flies, the GNC's
+    choices with --allocation and --reference over them (profile: its name or path)."""
+
+    gnc = load_gnc(args.gnc)
+    overrides = {}
+    if args.allocation:
+        overrides["allocation_method"] = args.allocation
+    if args.reference:
+        overrides["reference_mode"] = args.reference
+    config = gnc.controller_config(load_profile(profile).name, overrides)
+    return (
+        f"gnc {gnc.name}, allocation {config.allocation_method.value}, reference "
+        f"{config.reference_mode.value}, attitude {config.attitude_reference.value}"
+    )
 
 
 def _cpu_count() -> int:

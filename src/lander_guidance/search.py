@@ -61,9 +61,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from lander_core.problem import ProblemError
 from lander_core.types import GuidancePath, GuidanceStatus
-from lander_guidance.problem import GuidanceProblem
+from lander_guidance import flyable
+from lander_guidance.problem import GuidanceProblem, ProblemError
 from lander_guidance.result import GuidanceOptions, GuidanceResult, Probe
 from lander_guidance.socp import (
     LandingSocp,
@@ -79,18 +79,26 @@ _GOLDEN = (3.0 - math.sqrt(5.0)) / 2.0  # 0.381966...
 #: Optional path limits of :class:`PathConstraints`, named in the reason of a failed landing.
 _OPTIONAL_LIMITS = (
     "glide_slope_deg", "max_speed_m_s", "max_descent_speed_m_s", "max_vertical_accel_m_s2",
-    "max_thrust_tilt_deg",
+    "max_thrust_tilt_deg", "max_lateral_jerk_m_s3", "thrust_margin",
 )  # fmt: skip
 
 
 def _active_limits(problem: GuidanceProblem) -> str:
-    """The optional path limits a problem switches on, as ``constraints.KEY = VALUE, ...``."""
+    """The optional path limits a problem switches on, as ``constraints.KEY = VALUE, ...``, and
+    its terminal descent."""
     c = problem.constraints
-    return ", ".join(
+    limits = [
         f"constraints.{key} = {getattr(c, key):g}"
         for key in _OPTIONAL_LIMITS
         if getattr(c, key) is not None
-    )
+    ]
+    descent = problem.terminal_descent
+    if descent is not None:
+        limits.append(
+            f"terminal_descent = {descent.gate_height_m:g} m at {descent.speed_m_s:g} m/s, "
+            "hovering at the gate"
+        )
+    return ", ".join(limits)
 
 
 def _miss_with_slack(miss_m: float) -> float:
@@ -187,9 +195,15 @@ class GuidancePlanner:
                 GuidanceStatus.INVALID_REQUEST, "; ".join(errors),
                 solve_time_s=time.perf_counter() - wall0,
             )  # fmt: skip
-        run = _Run(self, problem, options, wall0)
         try:
-            result = run.execute()
+            solved = flyable.socp_problem(problem)
+        except ProblemError as exc:
+            return GuidanceResult(
+                GuidanceStatus.INFEASIBLE, str(exc), solve_time_s=time.perf_counter() - wall0
+            )
+        run = _Run(self, solved, options, wall0)
+        try:
+            result = _with_descent(run.execute(), problem)
         except _Deadline:
             result = GuidanceResult(
                 GuidanceStatus.ERROR,
@@ -217,6 +231,23 @@ class GuidancePlanner:
         result.t_f_bracket_s = run.bracket
         result.solve_time_s = time.perf_counter() - wall0
         return result
+
+
+def _with_descent(result: GuidanceResult, problem: GuidanceProblem) -> GuidanceResult:
+    """The result of the SOCP (to the gate) completed by the terminal descent of ``problem``."""
+    if problem.terminal_descent is None or result.path is None:
+        return result
+    why = flyable.descent_thrust_problem(problem, float(result.path.mass_kg[-1]))
+    if why:
+        return GuidanceResult(GuidanceStatus.INFEASIBLE, why)
+    path = flyable.append_descent(result.path, problem)
+    result.path = path
+    result.reason = path.message
+    result.t_f_s = path.t_f_s
+    result.fuel_kg = path.fuel_kg
+    result.final_mass_kg = float(path.mass_kg[-1])
+    result.n_nodes = path.n_nodes
+    return result
 
 
 def plan(problem: GuidanceProblem, options: GuidanceOptions | None = None) -> GuidanceResult:

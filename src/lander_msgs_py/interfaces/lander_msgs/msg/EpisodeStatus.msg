@@ -10,6 +10,7 @@ uint8 OUTCOME_OUT_OF_BOUNDS = 5
 uint8 OUTCOME_TIMEOUT = 6
 uint8 OUTCOME_NOT_SETTLED = 7
 uint8 OUTCOME_ABORTED = 8
+uint8 OUTCOME_HARD_LANDING = 9      # first foot contact faster than the scenario's limit
 
 std_msgs/Header header
 uint32 episode
@@ -26,3 +27,7 @@ uint64 stale_commands               # ticks run "all off" because the command wa
 uint64 rejected_commands            # commands refused (NaN, infinite or negative thrusts)
 uint64 oversize_commands            # commands above the profile's thrust limit per thruster (clipped)
 uint64 clock_deadline_misses        # fast mode: /clock advances made because the wall-clock deadline passed before the controller had done its work for the instant (0 in the other modes)
+float64 touchdown_vertical_speed_m_s    # downward part of touchdown_speed_m_s, -v_z, m/s (NaN before)
+float64 touchdown_horizontal_speed_m_s  # horizontal part of it, |v_xy|, m/s (NaN before)
+float64 touchdown_tilt_deg          # tilt of body +Z from vertical at the first foot contact, deg
+float64 max_tilt_in_flight_deg      # largest tilt from release to the first foot contact, deg
