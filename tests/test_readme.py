@@ -8,6 +8,7 @@ neither group fails the test, so a new README command is either run or conscious
 
 from __future__ import annotations
 
+import importlib
 import re
 import subprocess
 from pathlib import Path
@@ -79,3 +80,28 @@ def test_readme_runs_python_from_the_environment():
     assert not bare, bare
     inline = re.findall(r"`(python3? -m [^`]+)`", README.read_text())
     assert not inline, inline
+
+
+def _resolves(dotted: str) -> bool:
+    """Whether ``package.module.name...`` names a module or an attribute of one."""
+    parts = dotted.split(".")
+    for split in range(len(parts), 0, -1):
+        try:
+            target = importlib.import_module(".".join(parts[:split]))
+        except ImportError:
+            continue
+        for name in parts[split:]:
+            if not hasattr(target, name):
+                return False
+            target = getattr(target, name)
+        return True
+    return False
+
+
+@pytest.mark.lint
+def test_every_dotted_name_in_readme_exists():
+    # the equation index and the prose name modules, classes and functions: they must not drift
+    names = set(re.findall(r"`(lander_[a-z_]+(?:\.[A-Za-z_]\w*)+)`", README.read_text()))
+    assert len(names) > 20
+    missing = sorted(name for name in names if not _resolves(name))
+    assert not missing, f"README names code that does not exist: {missing}"
