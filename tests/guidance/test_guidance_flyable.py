@@ -125,7 +125,8 @@ def test_improved_plan_is_lossless_rate_limited_and_flies_when_resimulated(plann
     problem = profile_problem(
         profile, max_thrust_tilt_deg=15.0, max_lateral_jerk_m_s3=3.0, thrust_margin=0.1
     )
-    problem = replace(problem, terminal_descent=DESCENT).check()
+    # the improved GNC searches its own time of flight (the scenario's is the paper's 13 s)
+    problem = replace(problem, terminal_descent=DESCENT, time_of_flight_s=None).check()
     result = planner.plan(problem)
     assert result.status is GuidanceStatus.OPTIMAL, result.reason
     assert result.lossless_gap < 1e-6  # tight with the cone, the rate limit and the raised rho_1
