@@ -23,7 +23,7 @@ def test_the_papers_gnc_flies_exactly_the_defaults(capsys):
     paper = json.loads(capsys.readouterr().out)
     episode = offline.fly(
         load_scenario("table2-1"), load_profile("gfoldlander"), control=ControllerConfig(),
-        keep_states=True,
+        analyse=True,
     )  # fmt: skip
     direct = episode.summary()
     for key in ("fuel_used_kg", "touchdown_speed_m_s", "rmse_position_m", "residual_q_mean_n"):
@@ -36,7 +36,7 @@ def test_the_improved_gnc_meets_its_targets_on_input_set_5():
     profile = load_profile("gfoldlander")
     config = gnc.controller_config(profile.name)
     episode = offline.fly(
-        gnc.apply(load_scenario("table2-5"), config), profile, control=config, keep_states=True
+        gnc.apply(load_scenario("table2-5"), config), profile, control=config, analyse=True
     )
     s = episode.summary()
     assert s["landed"], s["reason"]
