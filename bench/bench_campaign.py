@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from lander_bringup.backends import dispatch, make_pool
-from lander_bringup.campaign import plan_jobs
+from lander_bringup.campaign import build_parser, experiment_options, plan_jobs
 from lander_bringup.jobs import DONE
 from lander_bringup.store import ResultStore
 
@@ -31,11 +31,12 @@ ENGINES = (("offline", "offline", "lockstep"), ("lockstep graph", "graph", "lock
 
 
 def options(engine: str, mode: str, episodes: int, seed: int, envelope: str) -> dict:
-    return {
-        "preset": "envelope", "episodes": episodes, "engine": engine, "mode": mode, "rate": 10.0,
-        "profile": None, "allocation": None, "reference": None, "sets": None, "gnc": None,
-        "latency": None, "seed": seed, "envelope": envelope,
-    }  # fmt: skip
+    """The options ``campaign.py`` plans from, for this engine and mode (its own parser)."""
+    argv = ["--preset", "envelope", "--episodes", str(episodes), "--seed", str(seed),
+            "--envelope", envelope, "--engine", engine, "--rate", "10"]  # fmt: skip
+    if engine == "graph":
+        argv += ["--mode", mode]
+    return experiment_options(build_parser().parse_args(argv))
 
 
 def measure(backend: str, workers: int, opts: dict, address: str | None, root: Path) -> dict:

@@ -5,8 +5,10 @@ Presets:
 - ``table2``: the paper's campaign, 6 input sets x ``--episodes`` episodes; each input set is
   one job (its episodes flown by one graph or one worker). The result folder holds one recording
   per input set (graph engine), the per-episode figures, ``table2.md`` / ``table2.csv`` laid out
-  like the paper's Table 2 with the paper's numbers beside ours, a summary figure and
-  ``campaign.json``;
+  like the paper's Table 2 with the paper's numbers beside ours and the scheduling each set got
+  (command age, deadline misses, rate), a summary figure and ``campaign.json``. The input sets
+  fly the paper's times of flight (13 s and 14 s, their ``paper.t_f_guidance_s``); ``--tof
+  searched`` flies the fuel-optimal one the guidance finds instead;
 - ``envelope``: ``--episodes`` scenarios drawn from an envelope file (``--envelope``, default
   ``config/envelopes/envelope.yaml``) with ``--seed``; each draw is a job, its scenario file in
   ``scenarios/`` flies again with ``run_all.py --scenario FILE``. The report
@@ -18,24 +20,36 @@ Engines (``--engine``): ``graph``, ``run_all.py``'s node graph (``--mode``), or 
 ``local`` worker processes (``--jobs``), or ``ray``: actors on the Ray cluster at
 ``--address`` (:mod:`lander_bringup.backends`). Every finished job leaves its result file in the
 folder at once, so ``--resume DIR`` finishes an interrupted campaign without flying a finished
-job again (:mod:`lander_bringup.store`).
+job again (:mod:`lander_bringup.store`). ``--latency`` injects a command age (graph: lockstep or
+fast mode; ``from:DIR``: each input set the ages of its own recording in the campaign folder
+DIR, e.g. a realtime campaign).
+
+    python bringup/campaign.py --compare RUN_DIR_A RUN_DIR_B [...]
+
+sets Table 2 campaigns side by side (landed, RMSE, command age), the realtime one as the
+reference column, and writes ``compare.md`` into the first folder.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
+import json
 import math
 import os
 import subprocess
 import sys
+import textwrap
 import threading
 import time
 from datetime import datetime
 from pathlib import Path
 
+from lander_analysis.timing import figures_of_histogram, merge_histograms
 from lander_bringup import envelope_report
 from lander_bringup.backends import BACKENDS, dispatch, make_pool
+from lander_bringup.cli import HelpFormatter, campaign_failures, description
 from lander_bringup.envelope import (
     DEFAULT_ENVELOPE,
     draw,
@@ -43,11 +57,12 @@ from lander_bringup.envelope import (
     scenario_yaml,
 )
 from lander_bringup.jobs import DONE, ENGINES, Job, write_scenario
+from lander_bringup.run import add_timing_options, resolve_latency
 from lander_bringup.store import ResultStore
 from lander_control.config import AllocationMethod, ReferenceMode
 from lander_core import files
 from lander_core.profile import DEFAULT_PROFILE
-from lander_core.scenario import load_scenario
+from lander_core.scenario import TimeOfFlight, load_scenario
 from lander_core.types import RunMode
 from lander_core.validate import ConfigError
 
@@ -58,7 +73,6 @@ PRESETS = {"table2": TABLE2_SETS, "envelope": []}
 #: What ``--resume`` takes from the command line; everything else comes from the folder's plan.
 EXECUTION_OPTIONS = ("backend", "address", "jobs", "cpus_per_worker", "retries", "no_figures")
 EXIT_OK, EXIT_FAILED, EXIT_SETUP, EXIT_INTERRUPTED = 0, 1, 2, 130
-
 #: (column title, our key, the paper's key, format) of the table, in the paper's order.
 COLUMNS = (
     ("t_f guidance (s)", "t_f_guidance_s", "t_f_guidance_s", ".2f"),
@@ -88,11 +102,33 @@ EXTRA = (
 )
 
 
+#: Scheduling figures summed over a set's episodes (means: ``TIMING_MEANS``).
+TIMING_SUMS = ("deadline_misses", "clock_deadline_misses", "stale_ticks")
+TIMING_MEANS = ("effective_rate", "sim_lateness_s")
+#: What a comparison of campaigns sets side by side: (title, row key, format).
+COMPARED = (
+    ("RMSE r (m)", "rmse_position_m", ".2f"),
+    ("RMSE v (m/s)", "rmse_velocity_m_s", ".2f"),
+    ("RMSE q", "rmse_attitude", ".3f"),
+    ("RMSE m (kg)", "rmse_mass_kg", ".1f"),
+    ("t_f measured (s)", "t_f_measured_s", ".2f"),
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="campaign.py",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description=description(__doc__),
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument(
+        "--compare",
+        nargs="+",
+        type=Path,
+        metavar="RUN_DIR",
+        default=None,
+        help="set finished Table 2 campaigns side by side (the realtime one as the reference) "
+        "instead of running one",
     )
     p.add_argument("--preset", choices=sorted(PRESETS), default="table2")
     p.add_argument(
@@ -120,6 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="workers, each flying one job at a time (local: 1; ray: the cluster's CPUs "
         "divided by --cpus-per-worker)",
     )
+    add_timing_options(p)
+    p.add_argument(
+        "--free-clock",
+        action="store_true",
+        help="graph engine, fast mode: /clock runs free of the controller",
+    )
     p.add_argument("--profile", default=None, help="vehicle profile for every input set")
     p.add_argument("--allocation", default=None, choices=[m.value for m in AllocationMethod])
     p.add_argument("--reference", default=None, choices=[m.value for m in ReferenceMode])
@@ -130,6 +172,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", type=Path, default=None, help="result folder (default: runs/...)")
     p.add_argument("--no-figures", action="store_true", help="skip the per-episode figures")
+    p.add_argument(
+        "--bridge",
+        action="store_true",
+        help="graph engine: also start the standard-message bridge in every graph (left out by "
+        "default: a campaign measures timing, and the bridge is one more process taking CPU)",
+    )
     p.add_argument(
         "--gnc",
         default=None,
@@ -207,8 +255,12 @@ def aggregate(results: list[dict]) -> list[dict]:
         }
         for _title, key, _paper_key, _fmt in COLUMNS:
             row[key] = _mean(e.get(key) for e in eps)
-        for key in EXTRA:
+        for key in EXTRA + TIMING_MEANS:
             row[key] = _mean(e.get(key) for e in eps)
+        for key in TIMING_SUMS:
+            known = [e.get(key) for e in eps if e.get(key) is not None]
+            row[key] = sum(known) if known else None
+        row["command_age_histogram"] = merge_histograms(e.get("command_age_histogram") for e in eps)
         row["paper"] = scenario.paper.as_dict()
         rows.append(row)
     return rows
@@ -254,6 +306,8 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
             f"{_cell(r['fuel_used_kg'], '.1f')} / {_cell(r['fuel_planned_kg'], '.1f')} | "
             f"{_cell(r['touchdown_speed_m_s'], '.3f')} | {_cell(r['miss_distance_m'], '.3f')} |"
         )
+    lines += ["", "Scheduling (over all the set's steps from release to touchdown):", ""]
+    lines += timing_table(rows)
     (out / "table2.md").write_text("\n".join(lines) + "\n")
     with (out / "table2.csv").open("w", newline="") as stream:
         writer = csv.writer(stream)
@@ -279,27 +333,148 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
             )
 
 
-def summary_figure(rows: list[dict], path: Path) -> None:
+def timing_table(rows: list[dict]) -> list[str]:
+    """Command age, deadline misses, stale ticks, rate and lateness of each input set."""
+    lines = [
+        "| input set | command age p50 / p95 / max (ticks) | same (ms) | steps at age 0 / <= 1 "
+        "| deadline misses | clock deadline misses | stale ticks | rate (sim s / wall s) "
+        "| simulator lateness (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        f = figures_of_histogram(r["command_age_histogram"], 1.0 / _publish_hz())
+        ticks = " / ".join(_cell(v, ".0f") for v in (f.p50_ticks, f.p95_ticks, f.max_ticks))
+        ms = " / ".join(_cell(v, ".1f") for v in (f.p50_ms, f.p95_ms, f.max_ms))
+        share = f"{_cell(100 * f.share(0), '.1f')} % / {_cell(100 * f.share(1), '.1f')} %"
+        sums = [("n/a" if r[k] is None else str(r[k])) for k in TIMING_SUMS]
+        lines.append(
+            f"| {r['input_set']} | {ticks} | {ms} | {share} | {' | '.join(sums)} | "
+            f"{_cell(r['effective_rate'], '.2f')} | {_cell(r['sim_lateness_s'], '.2f')} |"
+        )
+    return lines
+
+
+def _publish_hz() -> float:
+    return float(files.node_parameters("sim")["publish_hz"])
+
+
+def tof_label(scenarios) -> str:
+    """The times of flight a campaign's input sets fly, in a word."""
+    values = [s.time_of_flight_s for s in scenarios]
+    if all(v is None for v in values):
+        return "searched"
+    paper = [s.paper.t_f_guidance_s for s in scenarios]
+    if all(v is not None and v == p for v, p in zip(values, paper, strict=True)):
+        return "the paper's (" + ", ".join(sorted({f"{v:g} s" for v in values})) + ")"
+    return "as the scenario files say"
+
+
+def describe(args: dict, *, n_sets: int, wall_s: float | None = None) -> str:
+    """Which experiment a campaign was: what it flew, engine or mode, rate, clock, profile, GNC,
+    allocation, reference, t_f, latency (``args``: its options, :func:`experiment_of`)."""
+    if args.get("preset") == "envelope":
+        text = f"{args['episodes']} draws of {args.get('envelope')!r} with seed {args.get('seed')}"
+    else:
+        text = f"{n_sets} input sets x {args['episodes']} episodes"
+    mode = args["mode"]
+    if args.get("engine") == "offline":
+        text += ", engine offline (lockstep order)"
+    else:
+        text += f", mode {mode}"
+        if mode == "fast":
+            text += f" x{args['rate']:g}"
+            clock = "free clock" if args.get("free_clock") else "clock waits for the controller"
+            text += f" ({clock})"
+    text += (
+        f", profile {args.get('profile') or DEFAULT_PROFILE}, GNC {args.get('gnc') or 'paper'}, "
+        f"allocation {args.get('allocation') or 'slsqp'}, reference "
+        f"{args.get('reference') or 'kdtree'}, time of flight "
+        f"{args.get('tof_flown') or args.get('tof', TimeOfFlight.SCENARIO.value)}"
+    )
+    if args.get("latency"):
+        text += f", injected command age {args['latency']} (seed {args.get('latency_seed', 0)})"
+    if wall_s is not None:
+        text += f"; wall time {wall_s:.0f} s on {_cores()} cores"
+    return text
+
+
+def experiment_of(plan: dict) -> dict:
+    """What a campaign folder's ``campaign.json`` says was flown: the plan's options (a folder
+    written before campaigns kept a plan has its command line, ``args``, instead)."""
+    return plan["options"] if "options" in plan else plan["args"]
+
+
+def compare(dirs: list[Path]) -> str:
+    """The comparison table of finished Table 2 campaigns (``campaign.json`` in each folder)."""
+    runs = []
+    for folder in dirs:
+        path = folder / "campaign.json"
+        if not path.is_file():
+            raise ValueError(f"{folder}: no campaign.json (not a finished campaign folder)")
+        run = json.loads(path.read_text())
+        if experiment_of(run).get("preset", "table2") != "table2":
+            raise ValueError(f"{folder}: not a Table 2 campaign (--compare sets only those)")
+        if "rows" not in run:
+            raise ValueError(f"{folder}: the campaign has not finished (--resume it first)")
+        runs.append(run)
+    modes = [experiment_of(r)["mode"] for r in runs]
+    ref = modes.index(RunMode.REALTIME.value) if RunMode.REALTIME.value in modes else 0
+    order = [ref] + [i for i in range(len(runs)) if i != ref]
+    runs = [runs[i] for i in order]
+    dirs = [dirs[i] for i in order]
+    names = [f"{chr(ord('A') + i)}" for i in range(len(runs))]
+    lines = ["Campaigns compared (A is the reference):", ""]
+    for name, run, folder in zip(names, runs, dirs, strict=True):
+        n_sets = len(run["rows"])
+        lines.append(f"- {name}: {describe(experiment_of(run), n_sets=n_sets)} ({folder.name})")
+    lines.append("")
+    cols = ["landed"] + [t for t, _k, _f in COMPARED] + ["command age p50 / p95 / max (ticks)"]
+    lines.append("| input set | " + " | ".join(f"{c}: {' / '.join(names)}" for c in cols) + " |")
+    lines.append("|---|" + "---|" * len(cols))
+    by_set = [{row["input_set"]: row for row in run["rows"]} for run in runs]
+    sets = [row["input_set"] for row in runs[0]["rows"]]
+    for name in sets:
+        rows = [table.get(name) for table in by_set]
+        cells = [" / ".join("-" if r is None else f"{r['landed']}/{r['episodes']}" for r in rows)]
+        for _t, key, fmt in COMPARED:
+            cells.append(" / ".join("-" if r is None else _cell(r.get(key), fmt) for r in rows))
+        ages = []
+        for r in rows:
+            if r is None:
+                ages.append("-")
+                continue
+            f = figures_of_histogram(merge_histograms([r.get("command_age_histogram")]), 1.0)
+            ages.append(" ".join(_cell(v, ".0f") for v in (f.p50_ticks, f.p95_ticks, f.max_ticks)))
+        cells.append(" / ".join(ages))
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def summary_figure(rows: list[dict], path: Path, header: str = "") -> None:
+    """Our RMSEs beside the paper's, one panel per quantity; ``header`` (the table's first line,
+    which names the experiment) above them."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    keys = [
-        ("rmse_position_m", "RMSE r (m)"),
-        ("rmse_velocity_m_s", "RMSE v (m/s)"),
-        ("rmse_attitude", "RMSE q"),
-        ("rmse_mass_kg", "RMSE m (kg)"),
+    keys = [  # (key, title, y-axis title)
+        ("rmse_position_m", "position", "RMSE r (m)"),
+        ("rmse_velocity_m_s", "velocity", "RMSE v (m/s)"),
+        ("rmse_attitude", "attitude", "RMSE of |q err| (quaternion distance)"),
+        ("rmse_mass_kg", "mass", "RMSE m (kg)"),
     ]
-    fig, axes = plt.subplots(1, len(keys), figsize=(4 * len(keys), 3.6))
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.9))
     x = np.arange(len(rows))
-    for ax, (key, title) in zip(axes, keys, strict=True):
+    for ax, (key, title, unit) in zip(axes, keys, strict=True):
         ax.bar(x - 0.2, [r[key] for r in rows], 0.4, label="ours")
         ax.bar(x + 0.2, [r["paper"].get(key, np.nan) for r in rows], 0.4, label="paper")
         ax.set_xticks(x, [r["input_set"].replace("table2-", "#") for r in rows])
-        ax.set_title(title)
+        ax.set(title=f"{title} RMSE", xlabel="input set (Table 2 row)", ylabel=unit)
     axes[0].legend()
+    if header:
+        fig.suptitle("\n".join(textwrap.wrap(header, 150)), fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -309,39 +484,54 @@ def summary_figure(rows: list[dict], path: Path) -> None:
 
 
 def experiment_options(args) -> dict:
-    """What the campaign flies (the plan keeps these; ``--resume`` reuses them)."""
+    """What the campaign flies (the plan keeps these; ``--resume`` reuses them). Raises
+    ValueError for options that do not go together."""
     mode = args.mode
     if args.engine == "offline":
         if mode not in (None, RunMode.LOCKSTEP.value):
             raise ValueError(
                 f"--mode {mode}: the offline engine flies in lockstep order; use --engine graph"
             )
+        for flag, given in (("--free-clock", args.free_clock), ("--bridge", args.bridge)):
+            if given:
+                raise ValueError(f"{flag}: an option of the graph engine; use --engine graph")
         mode = RunMode.LOCKSTEP.value
+    mode = mode or RunMode.FAST.value
+    if args.latency and mode == RunMode.REALTIME.value:
+        raise ValueError("--latency injects a command age in lockstep or fast mode, not realtime")
+    if args.latency_seed < 0:
+        raise ValueError(f"--latency-seed must be >= 0, got {args.latency_seed}")
     return {
         "preset": args.preset,
         "episodes": args.episodes,
         "engine": args.engine,
-        "mode": mode or RunMode.FAST.value,
+        "mode": mode,
         "rate": args.rate,
         "profile": args.profile,
         "allocation": args.allocation,
         "reference": args.reference,
         "sets": args.sets,
         "gnc": args.gnc,
-        "latency": getattr(args, "latency", None),  # the run_all option, when the parser has it
+        "tof": args.tof,
+        "latency": args.latency,
+        "latency_seed": args.latency_seed,
+        "free_clock": args.free_clock,
+        "bridge": args.bridge,
         "seed": args.seed,
         "envelope": args.envelope,
     }
 
 
 def plan_jobs(options: dict) -> list[Job]:
-    """Every job of the campaign, in order (raises ConfigError/ValueError for bad options)."""
+    """Every job of the campaign, in order (raises ConfigError/ValueError for bad options).
+    Also sets ``options["tof_flown"]``: the times of flight the jobs fly, in words."""
     if options["episodes"] < 1:
         raise ValueError(f"--episodes must be >= 1, got {options['episodes']}")
     common = {
         key: options[key]
         for key in ("engine", "mode", "rate", "profile", "allocation", "reference", "gnc")
     }
+    common.update(free_clock=options.get("free_clock", False), bridge=options.get("bridge", False))
     if options["preset"] == "envelope":
         return _envelope_jobs(options, common)
     names = PRESETS[options["preset"]]
@@ -351,15 +541,20 @@ def plan_jobs(options: dict) -> list[Job]:
         if unknown:
             raise ValueError(f"--sets names {unknown} not in preset {options['preset']}")
         names = wanted
-    for name in names:
-        load_scenario(name)
+    tof = options.get("tof", TimeOfFlight.SCENARIO.value)
+    flown = [load_scenario(name).with_time_of_flight(tof) for name in names]
+    for name in names:  # a from: model names a recording per input set: each must be there
+        resolve_latency(options["latency"], set_name=name)
+    options["tof_flown"] = tof_label(flown)
     graph = options["engine"] == "graph"
     return [
         Job(
             id=name,
             scenario=name,
             episodes=options["episodes"],
+            tof=tof,
             latency=options["latency"],
+            latency_seed=options.get("latency_seed", 0),
             record=f"{name}.mcap" if graph else None,
             **common,
         )
@@ -371,6 +566,18 @@ def _envelope_jobs(options: dict, common: dict) -> list[Job]:
     if options["seed"] < 0:
         raise ValueError(f"--seed must be >= 0, got {options['seed']}")
     envelope = load_envelope(options["envelope"])
+    tof = TimeOfFlight(options.get("tof", TimeOfFlight.SCENARIO.value))
+    if tof is TimeOfFlight.PAPER:
+        raise ValueError(
+            "--tof paper: an envelope draw has no paper figures; fly the envelope's time of "
+            "flight (--tof scenario) or the searched one (--tof searched)"
+        )
+    if tof is TimeOfFlight.SEARCHED:  # written into every draw's file, which flies it again
+        envelope = dataclasses.replace(envelope, base={**envelope.base, "time_of_flight_s": None})
+    fixed = envelope.base.get("time_of_flight_s")
+    options["tof_flown"] = "searched" if fixed is None else f"{float(fixed):g} s"
+    if options["latency"]:
+        resolve_latency(options["latency"], set_name=envelope.name)
     jobs = []
     for index in range(options["episodes"]):
         d = draw(envelope, options["seed"], index)
@@ -378,9 +585,10 @@ def _envelope_jobs(options: dict, common: dict) -> list[Job]:
             Job(
                 id=d.name,
                 scenario=f"{d.name}.yaml",
-                scenario_text=scenario_yaml(envelope, d),
+                scenario_text=scenario_yaml(envelope, d, latency=options["latency"]),
                 episodes=1,
                 latency=d.latency or options["latency"],
+                latency_seed=d.latency_seed,
                 record=f"recordings/{d.name}.mcap" if options["engine"] == "graph" else None,
                 meta={"draw": d.summary()},
                 **common,
@@ -398,6 +606,15 @@ def _cores() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.compare:
+        try:
+            table = compare([d.resolve() for d in args.compare])
+        except (ValueError, KeyError, json.JSONDecodeError) as exc:
+            print(f"campaign: {exc}", file=sys.stderr)
+            return EXIT_SETUP
+        (args.compare[0] / "compare.md").write_text(table)
+        print(table)
+        return EXIT_OK
     try:
         store, options, jobs, execution = _prepare(args)
     except (ConfigError, ValueError, FileNotFoundError) as exc:
@@ -459,7 +676,7 @@ def main(argv: list[str] | None = None) -> int:
     results = store.results(jobs)
     if options["preset"] == "envelope":
         return _envelope_report(store, options, execution, jobs, results, wall)
-    return _table2_report(store, options, execution, jobs, results, wall, progress)
+    return _table2_report(store, options, execution, jobs, results, wall)
 
 
 def _prepare(args) -> tuple[ResultStore, dict, list[Job], dict]:
@@ -497,19 +714,22 @@ def _record_run(store: ResultStore, execution: dict, wall_s: float, *, interrupt
     return sum(r["wall_time_s"] for r in runs)
 
 
-def _experiment_label(options: dict, execution: dict) -> str:
-    engine = options["engine"]
-    mode = options["mode"] + (f" x{options['rate']:g}" if options["mode"] == "fast" else "")
-    how = f"mode {mode}" if engine == "graph" else "engine offline (lockstep order)"
-    return (
-        f"{how}, profile {options['profile'] or DEFAULT_PROFILE}, GNC {options['gnc'] or 'paper'}"
-        f", allocation {options['allocation'] or 'slsqp'}, reference "
-        f"{options['reference'] or 'kdtree'}"
-        + (f", injected command age {options['latency']}" if options["latency"] else "")
-    )
+def _exit_code(result: dict) -> int:
+    """``run_all.py``'s exit status for what a job did: 0 all landed, 1 not, 2 not flown."""
+    if result.get("status") != DONE:
+        return 2
+    return 0 if all(e.get("landed") for e in result.get("episodes", [])) else 1
 
 
-def _table2_report(store, options, execution, jobs, results, wall, progress) -> int:
+def _print_failures(per_set: list[dict]) -> None:
+    failures = campaign_failures(per_set)
+    if failures:
+        print(f"campaign: {len(failures)} failure(s):")
+        for line in failures:
+            print(f"  {line}")
+
+
+def _table2_report(store, options, execution, jobs, results, wall) -> int:
     out = store.folder
     per_set = []
     for job in jobs:
@@ -517,19 +737,16 @@ def _table2_report(store, options, execution, jobs, results, wall, progress) -> 
         per_set.append(
             {
                 "name": job.scenario,
-                "exit_code": 0 if result.get("status") == DONE else 1,
+                "exit_code": _exit_code(result),
                 "episodes": result.get("episodes", []),
                 "status": result.get("status"),
                 "reason": result.get("reason", ""),
             }
         )
     rows = aggregate(per_set)
-    header = (
-        f"Table 2 campaign: {len(jobs)} input sets x {options['episodes']} episodes, "
-        f"{_experiment_label(options, execution)}; wall time {wall:.0f} s on {_cores()} cores"
-    )
+    header = "Table 2 campaign: " + describe(options, n_sets=len(jobs), wall_s=wall)
     write_tables(rows, out, header)
-    summary_figure(rows, out / "table2.png")
+    summary_figure(rows, out / "table2.png", header)
     if not execution["no_figures"]:
         for job in jobs:
             if job.record and (out / job.record).is_file():
@@ -541,6 +758,7 @@ def _table2_report(store, options, execution, jobs, results, wall, progress) -> 
                 )  # fmt: skip
     store.update_plan(wall_time_s=wall, rows=rows, results=per_set)
     print((out / "table2.md").read_text())
+    _print_failures(per_set)
     total = sum(j.episodes for j in jobs)
     landed = sum(1 for r in per_set for e in r["episodes"] if e.get("landed"))
     print(f"campaign: {landed}/{total} landed in {wall:.0f} s; results in {out}")
@@ -552,15 +770,17 @@ def _envelope_report(store, options, execution, jobs, results, wall) -> int:
     envelope = load_envelope(options["envelope"])
     rows = envelope_report.draw_rows(jobs, results)
     summary = envelope_report.summarise(rows)
-    header = (
-        f"Envelope campaign: {len(jobs)} draws of {envelope.name!r} with seed {options['seed']}, "
-        f"{_experiment_label(options, execution)}; wall time {wall:.0f} s on {_cores()} cores"
-    )
+    header = "Envelope campaign: " + describe(options, n_sets=len(jobs), wall_s=wall)
     (out / "envelope.md").write_text(envelope_report.markdown(rows, summary, header))
     envelope_report.write_csv(rows, out / "envelope.csv")
     envelope_report.figures(rows, envelope.target_pos_m, out, header)
     store.update_plan(wall_time_s=wall, summary=summary)
     print((out / "envelope.md").read_text())
-    not_flown = summary["counts"][envelope_report.NOT_FLOWN]
+    not_flown = [
+        {"name": job.id, "exit_code": 2, "episodes": [], "reason": r.get("reason", "no result")}
+        for job in jobs
+        if (r := results.get(job.id, {})).get("status") != DONE
+    ]  # the draws' outcomes are findings, listed above; what was not flown is a failure
+    _print_failures(not_flown)
     print(f"campaign: {len(jobs)} draws in {wall:.0f} s; results in {out}")
-    return EXIT_OK if not_flown == 0 else EXIT_FAILED
+    return EXIT_OK if not not_flown else EXIT_FAILED

@@ -17,7 +17,9 @@ target, limits, episode judge; the keys of a scenario file) and how each draw va
   guidance and control believe, by factors uniform in ``dry_mass_scale`` and ``thrust_scale``
   (a scenario's ``plant`` section, :class:`lander_core.scenario.PlantError`);
 - ``latency``: a ``fraction`` of the draws fly with an injected command age, one of ``models``
-  (passed as ``--latency MODEL`` to the engine that flies the draw).
+  (passed as ``--latency MODEL`` to the engine that flies the draw). Every draw also has a
+  latency seed of its own (``--latency-seed``, from the same stream), so the ages injected into
+  two draws are independent whichever model they fly.
 
 ``extends: NAME`` starts from another envelope file and overrides what this one gives (mappings
 merged key by key).
@@ -46,6 +48,8 @@ from lander_core.validate import ConfigError, number, reject_unknown, section, t
 DEFAULT_ENVELOPE = "envelope"
 #: The random stream of each feature of a draw (the third entry of its seed).
 STREAMS = {"release": 0, "velocity": 1, "wind": 2, "plant": 3, "latency": 4}
+#: Latency seeds are drawn in [0, LATENCY_SEEDS).
+LATENCY_SEEDS = 2**31
 #: Table 1 #3's log profile and troposphere density, the form of a drawn log wind.
 LOG_WIND_TEMPLATE = "wind3"
 #: Table 1 #2's constant wind at sea-level density, the form of a drawn constant wind.
@@ -111,6 +115,7 @@ class Draw:
     wind_label: str  # the shipped wind's name, or "drawn-constant" / "drawn-log"
     plant: PlantError
     latency: str | None  # --latency model, or None
+    latency_seed: int = 0  # --latency-seed of this draw's injected ages (with episode 1)
 
     @property
     def name(self) -> str:
@@ -148,6 +153,7 @@ class Draw:
             "dry_mass_scale": self.plant.dry_mass_scale,
             "thrust_scale": self.plant.thrust_scale,
             "latency": self.latency,
+            "latency_seed": self.latency_seed,
         }
 
 
@@ -198,6 +204,7 @@ def draw(envelope: Envelope, seed: int, index: int) -> Draw:
     latency = None
     if envelope.latency_models and rng.random() < envelope.latency_fraction:
         latency = envelope.latency_models[int(rng.integers(len(envelope.latency_models)))]
+    latency_seed = int(rng.integers(LATENCY_SEEDS))  # drawn last: the model stays as it was
 
     return Draw(
         seed=seed,
@@ -210,6 +217,7 @@ def draw(envelope: Envelope, seed: int, index: int) -> Draw:
         wind_label=label,
         plant=plant,
         latency=latency,
+        latency_seed=latency_seed,
     )
 
 
@@ -244,16 +252,18 @@ def scenario_of(envelope: Envelope, d: Draw) -> Scenario:
     return scenario_from_dict(d.scenario_mapping(envelope.base), source=f"{d.name}.yaml")
 
 
-def scenario_yaml(envelope: Envelope, d: Draw) -> str:
-    """The scenario file of a draw: ``run_all.py --scenario FILE`` flies it again."""
+def scenario_yaml(envelope: Envelope, d: Draw, *, latency: str | None = None) -> str:
+    """The scenario file of a draw: ``run_all.py --scenario FILE`` flies it again (with the
+    ``--latency`` the header names: the draw's own model, else ``latency``)."""
     scenario_of(envelope, d)  # a draw that does not parse is a bug here, not a finding
     header = (
         f"# Draw {d.index} of seed {d.seed} from envelope {envelope.name!r}. Fly it again:\n"
         f"#   python bringup/run_all.py --scenario {d.name}.yaml --mode lockstep\n"
         f"#   python -m lander_bringup.offline --scenario {d.name}.yaml\n"
     )
-    if d.latency:
-        header += f"# (this draw is flown with --latency {d.latency})\n"
+    model = d.latency or latency
+    if model:
+        header += f"# (this draw is flown with --latency {model} --latency-seed {d.latency_seed})\n"
     body = yaml.safe_dump(
         d.scenario_mapping(envelope.base), sort_keys=False, width=100, default_flow_style=None
     )

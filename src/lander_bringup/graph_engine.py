@@ -1,9 +1,12 @@
 """The graph engine of a campaign worker: ``run_all.py``'s node graph, kept across jobs.
 
-A worker process claims a ROS domain of its own on this machine (a lock file per domain, held
-while the process lives), joins it with the bringup's :class:`Orchestrator` and starts the
-nodes exactly as ``run_all.py`` does (its parser, checks and ``node_commands``: the same
-options, the same parameters). The guidance, controller and simulator stay up from job to job
+A worker process holds a ROS domain of its own on this machine for as long as it lives (the
+run's reservation, :func:`lander_msgs_py.rosenv.reserve_domain`: a free domain, probed in the
+socket table and held by a bound socket, so no other run or worker picks it meanwhile, even
+between two of this worker's graphs), joins it with the bringup's :class:`Orchestrator` and
+starts the nodes exactly as ``run_all.py`` does (its parser, checks and ``node_commands``: the
+same options, the same parameters, the worker's run token, the loopback transport). The
+guidance, controller and simulator (and the bridge, with ``bridge``) stay up from job to job
 while the jobs ask for the same options and the same controller problem (target, limits,
 discretisation, time of flight, vehicle): a job's scenario reaches the simulator with the
 episode's reset request (its release point, wind, episode limits and plant error), and the
@@ -11,20 +14,19 @@ controller plans from the state it is released in. Each job gets a recorder of i
 job leaves one recording, analysed into the same per-episode summary as ``run_all.py``'s.
 
 A job with an injected command age (``latency``) flies in a fresh graph: the injected ages are
-seeded with the episode number, so its episodes are numbered from 1 as in ``run_all.py``.
+seeded with (``latency_seed``, episode number), so its episodes are numbered from 1 as in
+``run_all.py``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import fcntl
 import json
 import os
-import random
 import re
 import signal
 import socket
-import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -33,25 +35,9 @@ import numpy as np
 from lander_bringup.jobs import BUILTIN_GNC, EngineError, Job
 from lander_msgs_py import rosenv
 
-#: Where the domain lock files live (one per domain ID).
-LOCK_DIR = Path(tempfile.gettempdir()) / "lander-domains"
+#: Wait for a job's recorder to finish its file after SIGTERM, s (then it is stopped by SIGINT).
+RECORDER_STOP_S = 30.0
 _NO_PATH_LINE = re.compile(r"episode (\d+): no guidance path \((.*)\); thrusters stay off")
-
-
-def claim_domain() -> tuple[int, Any]:
-    """A ROS domain no other process of the project on this machine holds; returns (id, lock)."""
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    ids = list(rosenv.DOMAIN_RANGE)
-    start = random.SystemRandom().randrange(len(ids))
-    for domain in ids[start:] + ids[:start]:
-        handle = (LOCK_DIR / f"{domain}.lock").open("a")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.close()
-            continue
-        return domain, handle
-    raise EngineError(f"no free ROS domain in {ids[0]}-{ids[-1]} on this machine")
 
 
 def problem_key(problem) -> str:
@@ -69,8 +55,12 @@ class GraphEngine:
     """One node graph per worker process, restarted only when a job needs another."""
 
     def __init__(self) -> None:
-        self.domain_id, self._lock = claim_domain()
-        self._node = self._executor = None  # joined at the first job (logs in its folder)
+        self._reservation = rosenv.reserve_domain()  # held until close()
+        self.domain_id = self._reservation.domain_id
+        self._run_token = rosenv.new_run_token()  # the nodes serve this worker's requests only
+        self._joined = False  # rclpy joined at the first job (its logs in that job's folder)
+        self._node = self._executor = None
+        self._links: tuple = ()  # what the orchestrator waits for besides the lander's links
         self._log_root = self._graph_log = Path()
         self._group = None  # the nodes but the recorder
         self._key: tuple | None = None
@@ -91,11 +81,16 @@ class GraphEngine:
         record = Path(out_dir) / (job.record or f"recordings/{job.id}.mcap")
         record.parent.mkdir(parents=True, exist_ok=True)
         commands = run.node_commands(
-            args, scenario=job.scenario_arg(out_dir), profile=profile_name, record=record
+            args,
+            scenario=job.scenario_arg(out_dir),
+            profile=profile_name,
+            record=record,
+            run_token=self._run_token,
         )
+        self._orchestrator(run.connection_links(args))
         key = (
             job.mode, float(job.rate), profile_name, job.allocation, job.reference, job.gnc,
-            problem_key(scenario.guidance_problem(profile)),
+            job.tof, job.free_clock, job.bridge, problem_key(scenario.guidance_problem(profile)),
             json.dumps({k: v for k, v in commands.items() if k != "recorder"}, default=str)
             if job.latency else "",
         )  # fmt: skip
@@ -136,7 +131,7 @@ class GraphEngine:
             self._stop_graph()  # a graph that failed a job is not trusted with the next one
             raise
         finally:
-            recorder.stop()
+            self._stop_recorder(recorder)
         rows = episode_summaries(ends, record)
         statuses = self._guidance_statuses(record, ends)
         for number, row in enumerate(rows, start=1):
@@ -152,24 +147,42 @@ class GraphEngine:
         }
 
     def _join(self, out_dir: Path) -> None:
-        """Join this worker's domain (once): the bringup node, its executor, its log folder."""
-        if self._node is not None:
+        """Join this worker's domain (once), on the runs' transport: its log folder, rclpy."""
+        if self._joined:
             return
         host_pid = f"{socket.gethostname()}-{os.getpid()}"
         self._log_root = self._graph_log = Path(out_dir) / "logs" / f"worker-{host_pid}"
-        os.environ["ROS_DOMAIN_ID"] = str(self.domain_id)
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        os.environ["ROS_LOG_DIR"] = str(self._log_root / "ros" / "bringup")
-        Path(os.environ["ROS_LOG_DIR"]).mkdir(parents=True, exist_ok=True)
+        env = rosenv.child_env(domain_id=self.domain_id, log_dir=self._log_root / "ros" / "bringup")
+        os.environ.update(
+            {k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_LOG_DIR", *rosenv.transport_env())}
+        )
+        for var in rosenv.PROFILE_VARS:  # the loopback profile, whatever the worker had
+            os.environ[var] = env[var]
         import rclpy
+
+        rclpy.init()
+        self._joined = True
+
+    def _orchestrator(self, links: tuple) -> None:
+        """The bringup node of this worker, waiting for ``links`` besides the lander's own
+        (a new one when they change: the bridge's are there only when it runs)."""
+        if self._node is not None and self._links == links:
+            return
         from rclpy.executors import SingleThreadedExecutor
 
         from lander_bringup.orchestrator import Orchestrator
 
-        rclpy.init()
-        self._node = Orchestrator(progress=False)
+        self._close_orchestrator()
+        self._node = Orchestrator(progress=False, run_token=self._run_token, links=links)
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(self._node)
+        self._links = links
+
+    def _close_orchestrator(self) -> None:
+        if self._node is not None:
+            self._executor.shutdown()
+            self._node.destroy_node()
+            self._node = self._executor = None
 
     def _run_args(self, job: Job, out_dir: Path):
         from lander_bringup import run
@@ -178,20 +191,21 @@ class GraphEngine:
         argv = [
             "--scenario", job.scenario_arg(out_dir), "--mode", job.mode, "--rate", str(job.rate),
             "--episodes", str(job.episodes), "--domain-id", str(self.domain_id), "--quiet",
+            "--tof", job.tof, "--latency-seed", str(job.latency_seed),
         ]  # fmt: skip
-        for flag in ("profile", "allocation", "reference"):
+        for flag in ("profile", "allocation", "reference", "latency"):
             if getattr(job, flag):
                 argv += [f"--{flag}", getattr(job, flag)]
+        if job.free_clock:
+            argv.append("--free-clock")
+        if not job.bridge:
+            argv.append("--no-bridge")
         options = parser._option_string_actions  # the options this build's run_all.py takes
         if job.gnc is not None:
             if "--gnc" in options:
                 argv += ["--gnc", job.gnc]
             elif job.gnc != BUILTIN_GNC:
                 raise EngineError(f"run_all.py has no --gnc option; only {BUILTIN_GNC!r} exists")
-        if job.latency is not None:
-            if "--latency" not in options:
-                raise EngineError(f"run_all.py has no --latency option (--latency {job.latency})")
-            argv += ["--latency", job.latency]
         return parser.parse_args(argv)
 
     def _timeout(self, scenario, args) -> float:
@@ -235,6 +249,22 @@ class GraphEngine:
     # --- the graph -------------------------------------------------------------------------------
 
     @staticmethod
+    def _stop_recorder(recorder) -> None:
+        """Stop a job's recorder while the graph goes on publishing. SIGTERM, not the SIGINT of
+        :meth:`ProcessGroup.stop`: rclpy turns SIGTERM into a shutdown at the executor's next
+        wait, after the message in hand is written, whereas SIGINT raises KeyboardInterrupt
+        wherever the recorder is, and inside a write it leaves a cut record in the last chunk
+        (seen here: a recording that no reader opens). ``run_all.py`` stops its recorder last,
+        when nothing is published any more, and is not exposed to that."""
+        for child in recorder.children:
+            if child.running:
+                child.process.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + RECORDER_STOP_S
+        while any(c.running for c in recorder.children) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        recorder.stop()  # whatever did not stop; closes the logs
+
+    @staticmethod
     def _unblock_signals() -> None:
         """Children inherit the signal mask of the thread that starts them; a Ray worker's
         task thread blocks signals, so a node started from it would never see the SIGINT
@@ -267,14 +297,13 @@ class GraphEngine:
 
     def close(self) -> None:
         self._stop_graph()
-        if self._node is not None:
+        if self._joined:
             import rclpy
 
-            self._executor.shutdown()
-            self._node.destroy_node()
+            self._close_orchestrator()
             rclpy.try_shutdown()
             # finalise the participant now: a Ray worker is killed after this, and a killed
             # participant leaves its shared memory behind
             rclpy.get_default_context().destroy()
-            self._node = self._executor = None
-        self._lock.close()
+            self._joined = False
+        self._reservation.close()

@@ -1,13 +1,15 @@
 """Campaign jobs: what one job flies, and the worker side that flies it on an engine.
 
 A :class:`Job` is one scenario flown ``episodes`` times by one engine, with the options of
-``run_all.py`` (mode, profile, allocation, reference, and the pass-through ``gnc`` and
-``latency``). :func:`run_job` runs in a worker process (a local worker or a Ray actor) and keeps
-the engine it built for the next job of that process:
+``run_all.py`` (mode, profile, allocation, reference, time of flight, injected command age and its
+seed, the fast-mode clock, the bridge, and the pass-through ``gnc``). :func:`run_job` runs in a
+worker process (a local worker or a Ray actor) and keeps the engine it built for the next job of
+that process:
 
 - ``offline``: :mod:`lander_bringup.offline`'s in-process episode (deterministic, the order of
   ``lockstep`` mode), with one :class:`~lander_guidance.search.GuidancePlanner` kept for all the
-  worker's episodes, as the guidance node keeps one for all of a graph's;
+  worker's episodes, as the guidance node keeps one for all of a graph's; each episode analysed
+  as a recording would be (the figures of ``run_all.py``'s summary);
 - ``graph``: the node graph of ``run_all.py`` (:mod:`lander_bringup.graph_engine`), started once
   and reused while the jobs need the same controller problem and options.
 
@@ -25,6 +27,8 @@ import traceback
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+from lander_core.scenario import TimeOfFlight
 
 #: The engines a job can run on.
 ENGINES = ("graph", "offline")
@@ -51,7 +55,11 @@ class Job:
     allocation: str | None = None
     reference: str | None = None
     gnc: str | None = None  # passed through to the engine when given
-    latency: str | None = None  # --latency model, passed through when given
+    tof: str = TimeOfFlight.SCENARIO.value  # --tof: the guidance's time of flight
+    latency: str | None = None  # --latency model (lander_core.latency), or None
+    latency_seed: int = 0  # --latency-seed: the injected ages' seed (with the episode number)
+    free_clock: bool = False  # graph, fast mode: /clock free of the controller
+    bridge: bool = False  # graph: also start the standard-message bridge
     scenario_text: str | None = None  # the scenario file's content (an envelope draw)
     record: str | None = None  # graph: the recording's path relative to the output folder
     meta: dict[str, Any] = field(default_factory=dict)  # what the report needs, not flown
@@ -151,11 +159,12 @@ class OfflineEngine:
 
     def run(self, job: Job, out_dir: Path) -> dict[str, Any]:
         from lander_bringup import offline
+        from lander_bringup.run import resolve_latency
         from lander_control.config import ControllerConfig, load_control_config
         from lander_core.profile import load_profile
         from lander_core.scenario import load_scenario
 
-        scenario = load_scenario(job.scenario_arg(out_dir))
+        scenario = load_scenario(job.scenario_arg(out_dir)).with_time_of_flight(job.tof)
         name = scenario.profile_name(job.profile)
         if name not in self._profiles:
             self._profiles[name] = load_profile(name)
@@ -170,34 +179,40 @@ class OfflineEngine:
         }
         if overrides:
             config = ControllerConfig.from_mapping({**config.to_mapping(), **overrides})
-        extra = pass_through(offline.fly, job, "the offline engine (lander_bringup.offline.fly)")
+        latency = resolve_latency(job.latency, set_name=scenario.name)
+        extra = gnc_pass_through(offline.fly, job, "the offline engine (offline.fly)")
         rows = []
         for number in range(1, job.episodes + 1):
             episode = offline.fly(
-                scenario, self._profiles[name], control=config, planner=self._planner, **extra
+                scenario,
+                self._profiles[name],
+                control=config,
+                planner=self._planner,
+                latency=latency,
+                latency_seed=job.latency_seed,
+                episode=number,
+                analyse=True,
+                **extra,
             )
-            rows.append({"episode": number, **episode.summary()})
+            # the analysis figures first (those of a recording), the verdict and plan over them
+            figures = episode.report.to_dict(json_safe=True) if episode.report is not None else {}
+            rows.append({**figures, **episode.summary(), "episode": number, "mcap": ""})
         return {"episodes": rows, "profile": name, "files": []}
 
     def close(self) -> None:
         self._planner = None
 
 
-def pass_through(function, job: Job, what: str) -> dict[str, Any]:
-    """The ``gnc`` and ``latency`` keywords of ``function`` the job sets.
+def gnc_pass_through(function, job: Job, what: str) -> dict[str, Any]:
+    """The ``gnc`` keyword of ``function``, when the job sets one.
 
     A ``gnc`` of :data:`BUILTIN_GNC` is what runs when the engine has no choice of GNC; any
-    other choice, or a latency model, on an engine without the keyword is an error naming it.
+    other choice on an engine without the keyword is an error naming it.
     """
-    params = inspect.signature(function).parameters
-    out: dict[str, Any] = {}
-    if job.gnc is not None:
-        if "gnc" in params:
-            out["gnc"] = job.gnc
-        elif job.gnc != BUILTIN_GNC:
-            raise EngineError(f"{what} has no gnc option; only {BUILTIN_GNC!r} exists here")
-    if job.latency is not None:
-        if "latency" not in params:
-            raise EngineError(f"{what} has no latency option (--latency {job.latency})")
-        out["latency"] = job.latency
-    return out
+    if job.gnc is None:
+        return {}
+    if "gnc" in inspect.signature(function).parameters:
+        return {"gnc": job.gnc}
+    if job.gnc != BUILTIN_GNC:
+        raise EngineError(f"{what} has no gnc option; only {BUILTIN_GNC!r} exists here")
+    return {}

@@ -42,6 +42,8 @@ class EpisodeEnd:
     stale_commands: int
     rejected_commands: int
     wall_time_s: float
+    oversize_commands: int = 0
+    clock_deadline_misses: int = 0  # fast mode: clock moves forced by the wall-clock deadline
 
     @property
     def landed(self) -> bool:
@@ -49,9 +51,17 @@ class EpisodeEnd:
 
 
 class Orchestrator(Node):
-    def __init__(self, *, progress: bool = True) -> None:
+    def __init__(
+        self,
+        *,
+        progress: bool = True,
+        run_token: str = "",
+        links: tuple[tuple[str, str], ...] = (),
+    ) -> None:
         super().__init__("bringup")
         self._progress = progress
+        self._run_token = run_token  # carried by every reset request (lander_msgs_py.rosenv)
+        self._links = tuple(links)  # more (topic, subscribing node) pairs to wait for
         self._tty = sys.stderr.isatty()
         self._state: LanderState | None = None
         self._status: dict[int, EpisodeStatus] = {}
@@ -76,7 +86,7 @@ class Orchestrator(Node):
             missing.append(f"service {topics.PLAN_PATH.name}")
         if not self._reset_client.service_is_ready():
             missing.append(f"service {topics.RESET.name}")
-        wanted = list(REQUIRED_SUBSCRIBERS)
+        wanted = [*REQUIRED_SUBSCRIBERS, *self._links]
         if recorder:
             # the lander's own topics (``/clock`` exists in ``fast`` mode only)
             wanted += [(topic.name, RECORDER_NODE) for topic in topics.LANDER_TOPICS]
@@ -107,7 +117,9 @@ class Orchestrator(Node):
     ) -> EpisodeEnd:
         """Reset the simulator into ``episode`` and spin until its status says it ended."""
         start = time.monotonic()
-        request = ResetEpisode.Request(episode=episode, scenario=scenario)
+        request = ResetEpisode.Request(
+            episode=episode, scenario=scenario, run_token=self._run_token
+        )
         future = self._reset_client.call_async(request)
         while not future.done():
             alive()
@@ -133,6 +145,8 @@ class Orchestrator(Node):
                     stale_commands=status.stale_commands,
                     rejected_commands=status.rejected_commands,
                     wall_time_s=time.monotonic() - start,
+                    oversize_commands=status.oversize_commands,
+                    clock_deadline_misses=status.clock_deadline_misses,
                 )
             if time.monotonic() - start > timeout_s:
                 self._end_progress()

@@ -1,8 +1,9 @@
 """``python bringup/run_all.py``: fly episodes of a scenario in the real node graph.
 
-Starts the guidance, controller, simulator and recorder as separate processes on a run-specific
-ROS domain, waits until they are connected, runs the episodes, stops every child, and prints a
-summary computed from the recording. Exit status: 0 every episode landed, 1 one did not,
+Starts the guidance, controller, simulator, recorder and the standard-message bridge (and, with
+``--foxglove``, a Foxglove server) as separate processes on a run-specific ROS domain, waits
+until they are connected, runs the episodes, stops every child, and prints a summary computed
+from the recording. Exit status: 0 every episode landed, 1 one did not,
 2 usage or set-up error.
 """
 
@@ -15,26 +16,93 @@ import sys
 from datetime import datetime
 from pathlib import Path
 
+from lander_bringup.cli import HelpFormatter, description
 from lander_bringup.summary import episode_summaries, print_summary, write_summary_json
 from lander_control.config import AllocationMethod, ReferenceMode
 from lander_core import files
+from lander_core.latency import FROM, LatencyModel, parse_latency
 from lander_core.profile import DEFAULT_PROFILE, load_profile
-from lander_core.scenario import DEFAULT_SCENARIO, load_scenario
+from lander_core.scenario import DEFAULT_SCENARIO, TimeOfFlight, load_scenario
 from lander_core.types import RunMode
 from lander_core.validate import ConfigError
-from lander_msgs_py import rosenv
+from lander_msgs_py import rosenv, topics
 
 ROOT = Path(__file__).resolve().parents[2]
 
 EXIT_LANDED, EXIT_FAILED, EXIT_SETUP = 0, 1, 2
 
 
+def resolve_latency(spec: str | None, *, set_name: str | None = None) -> LatencyModel | None:
+    """The command-age model ``--latency`` names; ``from:PATH`` is the chain of the ages
+    measured step by step in a recording (a campaign folder: the recording of input set
+    ``set_name`` in it). Raises ConfigError or ValueError naming the problem."""
+    if not spec:
+        return None
+    kind, _, body = spec.partition(":")
+    if kind != FROM:
+        return parse_latency(spec, "--latency")
+    from lander_analysis.recording import RecordingError
+    from lander_analysis.timing import recorded_age_sequences
+
+    path = Path(body).expanduser()
+    if path.is_dir():
+        if set_name is None:
+            raise ValueError(f"--latency from:{body}: a folder needs an input set to pick from")
+        path = path / f"{set_name}.mcap"
+    try:
+        return LatencyModel.from_sequences(recorded_age_sequences(path))
+    except RecordingError as exc:
+        raise ValueError(f"--latency from:{body}: {exc}") from exc
+
+
+def tof_label(scenario) -> str:
+    t_f = scenario.time_of_flight_s
+    return "searched" if t_f is None else f"{t_f:g} s"
+
+
+def run_settings(args, scenario) -> dict:
+    """The run-level keys of the summary JSON that say which experiment it was."""
+    model = getattr(args, "latency_model", None)
+    return {
+        "time_of_flight": args.tof,
+        "t_f_guidance_fixed_s": scenario.time_of_flight_s,
+        "latency": model.spec if model is not None else None,
+        "latency_seed": args.latency_seed if model is not None else None,
+        "clock": ("free" if args.free_clock else "barrier") if args.mode == "fast" else None,
+    }
+
+
+def add_timing_options(p: argparse.ArgumentParser) -> None:
+    """The options a run and a campaign share: time of flight and injected command age."""
+    p.add_argument(
+        "--tof",
+        choices=TimeOfFlight.names(),
+        default=files.node_parameters("common")["time_of_flight"],
+        help="guidance time of flight: the scenario file's, the searched optimum, or the "
+        "paper's (the scenario's paper.t_f_guidance_s)",
+    )
+    p.add_argument(
+        "--latency",
+        default=None,
+        metavar="MODEL",
+        help="injected command age, lockstep and fast mode: fixed:N, dist:AGE=WEIGHT,..., "
+        "markov:FROM>TO=WEIGHT,... or from:RUN.mcap (the ages measured in a recording)",
+    )
+    p.add_argument(
+        "--latency-seed",
+        type=int,
+        default=files.node_parameters("sim")["latency_seed"],
+        help="seed of the injected ages (with the episode number)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     common, sim = files.node_parameters("common"), files.node_parameters("sim")
+    fox = files.node_parameters("foxglove")
     p = argparse.ArgumentParser(
         prog="run_all.py",
-        description=__doc__.splitlines()[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        description=description(__doc__),
+        formatter_class=HelpFormatter,
     )
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario name or YAML file")
     p.add_argument(
@@ -59,6 +127,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="time factor of --mode fast (simulated s per wall s)",
     )
     p.add_argument("--episodes", type=int, default=1, help="episodes to fly")
+    add_timing_options(p)
+    p.add_argument(
+        "--free-clock",
+        action="store_true",
+        help="fast mode: let /clock run at --rate regardless of the controller (compute time "
+        "and DDS latency then count --rate times over in simulation time)",
+    )
     p.add_argument(
         "--controller-rate",
         type=float,
@@ -82,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--record",
         type=Path,
         default=None,
-        help="MCAP file to record to (default: runs/<time>_<scenario>.mcap)",
+        help="MCAP file to record to (default: runs/<time>_<scenario>_<mode>.mcap)",
     )
     p.add_argument("--summary-json", type=Path, default=None, help="write the summary here")
     p.add_argument("--gui", action="store_true", help="open pybullet's window")
@@ -96,7 +171,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--domain-id",
         type=int,
         default=None,
-        help="ROS_DOMAIN_ID of the run (default: a random one in 1-101)",
+        help="ROS_DOMAIN_ID of the run (default: a random one in 1-101 that no participant on "
+        "this machine uses)",
+    )
+    p.add_argument(
+        "--network",
+        action="store_true",
+        help="open the graph to the local network (Fast DDS's own transport, discovery on the "
+        "subnet); default: loopback and shared memory only",
     )
     p.add_argument(
         "--connect-timeout",
@@ -105,6 +187,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="longest wait for the graph to connect, s",
     )
     p.add_argument("--quiet", action="store_true", help="no live progress line")
+    p.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=fox["port"],
+        default=None,
+        metavar="PORT",
+        help=f"serve the run live to the Foxglove app on ws://HOST:PORT (PORT default: "
+        f"{fox['port']}); open docs/foxglove-layout.json there",
+    )
+    p.add_argument(
+        "--foxglove-host",
+        default=fox["host"],
+        metavar="HOST",
+        help="address the Foxglove server binds (another address than 127.0.0.1 serves "
+        "other machines too)",
+    )
+    p.add_argument(
+        "--no-bridge",
+        action="store_true",
+        help="do not start the bridge that publishes odometry, transforms, markers and "
+        "tracking errors as standard messages",
+    )
     return p
 
 
@@ -116,17 +221,27 @@ def check_args(args) -> tuple:
         raise ValueError(f"--rate must be > 0, got {args.rate}")
     if args.controller_rate is not None and not (0 < args.controller_rate <= 1000):
         raise ValueError(f"--controller-rate must be in (0, 1000] Hz, got {args.controller_rate}")
+    if args.foxglove is not None and not 1 <= args.foxglove <= 65535:
+        raise ValueError(f"--foxglove port must be in 1-65535, got {args.foxglove}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise ValueError(f"--domain-id must be in 0-232, got {args.domain_id}")
-    scenario = load_scenario(args.scenario)
+    if args.latency and args.mode == RunMode.REALTIME.value:
+        raise ValueError("--latency injects a command age in lockstep or fast mode, not realtime")
+    if args.latency_seed < 0:
+        raise ValueError(f"--latency-seed must be >= 0, got {args.latency_seed}")
+    scenario = load_scenario(args.scenario).with_time_of_flight(args.tof)
     profile_name = scenario.profile_name(args.profile)
     profile = load_profile(profile_name)
+    args.latency_model = resolve_latency(args.latency, set_name=scenario.name)
     return scenario, profile_name, profile
 
 
-def node_commands(args, *, scenario: str, profile: str, record: Path) -> dict[str, tuple]:
+def node_commands(
+    args, *, scenario: str, profile: str, record: Path, run_token: str = ""
+) -> dict[str, tuple]:
     """The module and ROS arguments of every child process."""
     sim_time = ["-p", "use_sim_time:=true"] if args.mode == "fast" else []
+    token = ["-p", f"{rosenv.RUN_TOKEN_PARAMETER}:={run_token}"] if run_token else []
     common = [
         "-p",
         f"scenario:={scenario}",
@@ -134,6 +249,9 @@ def node_commands(args, *, scenario: str, profile: str, record: Path) -> dict[st
         f"profile:={profile}",
         "-p",
         f"mode:={args.mode}",
+        "-p",
+        f"time_of_flight:={args.tof}",
+        *token,
     ]
     control = [*common, *sim_time]
     if args.controller_rate is not None:
@@ -145,12 +263,37 @@ def node_commands(args, *, scenario: str, profile: str, record: Path) -> dict[st
     sim = [*common, "-p", f"time_factor:={float(args.rate)}", "-p", f"gui:={str(args.gui).lower()}"]
     if args.frames:
         sim += ["-p", f"frames_dir:={args.frames}"]
-    return {
+    model = getattr(args, "latency_model", None)
+    if model is not None:
+        sim += ["-p", f"latency_model:={model.spec}", "-p", f"latency_seed:={args.latency_seed}"]
+    if args.free_clock:
+        sim += ["-p", "fast_barrier:=false"]
+    commands = {
         "recorder": ("lander_analysis.recorder_node", ["-p", f"output_path:={record}"]),
-        "guidance": ("lander_guidance.guidance_node", []),
+        "guidance": ("lander_guidance.guidance_node", token),
         "sim": ("lander_sim.sim_node", sim),
         "control": ("lander_control.control_node", control),
     }
+    if not args.no_bridge:
+        commands["viz"] = ("lander_viz.bridge_node", common)
+    if args.foxglove is not None:
+        fox = ["-p", f"port:={args.foxglove}", "-p", f"host:={args.foxglove_host}"]
+        commands["foxglove"] = ("lander_viz.foxglove_node", [*fox, *sim_time])
+    return commands
+
+
+def connection_links(args) -> tuple[tuple[str, str], ...]:
+    """The (topic, subscribing node) pairs the bridge adds to a connected graph: its inputs, and
+    the recorder on what the bridge and the controller publish besides the lander's topics."""
+    if args.no_bridge:
+        return ()
+    from lander_bringup.orchestrator import RECORDER_NODE
+    from lander_viz import BRIDGE_INPUTS, BRIDGE_NODE
+
+    recorded = (topics.WRENCH, *topics.VIEW_TOPICS)
+    return tuple((t.name, BRIDGE_NODE) for t in BRIDGE_INPUTS) + tuple(
+        (t.name, RECORDER_NODE) for t in recorded
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -167,19 +310,35 @@ def main(argv: list[str] | None = None) -> int:
     record = record.resolve()
     record.parent.mkdir(parents=True, exist_ok=True)
     log_dir = record.parent / "logs" / record.stem
-    domain_id = args.domain_id if args.domain_id is not None else rosenv.pick_domain_id()
-    env = rosenv.child_env(domain_id=domain_id, log_dir=log_dir / "ros")
+    # a free domain, held until the run ends so that no other run picks it meanwhile
+    reservation = rosenv.reserve_domain() if args.domain_id is None else None
+    domain_id = args.domain_id if reservation is None else reservation.domain_id
+    env = rosenv.child_env(domain_id=domain_id, log_dir=log_dir / "ros", network=args.network)
+    run_token = rosenv.new_run_token()
     # This process joins the same graph.
     os.environ.update(
-        {k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")}
+        {
+            k: env[k]
+            for k in ("ROS_DOMAIN_ID", "ROS_LOG_DIR", *rosenv.transport_env(network=args.network))
+        }
     )
     print(
         f"run_all: scenario {scenario.name}, profile {profile_name}, mode {args.mode}"
         + (f" x{args.rate:g}" if args.mode == "fast" else "")
-        + f", {args.episodes} episode(s), ROS_DOMAIN_ID={domain_id}",
+        + (" (free clock)" if args.mode == "fast" and args.free_clock else "")
+        + f", time of flight {tof_label(scenario)}"
+        + (f", injected command age {args.latency_model.spec}" if args.latency_model else "")
+        + f", {args.episodes} episode(s), ROS_DOMAIN_ID={domain_id}"
+        + (", network open" if args.network else ", loopback only"),
         flush=True,
     )
     print(f"run_all: recording to {record}", flush=True)
+    if args.foxglove is not None:
+        print(
+            f"run_all: Foxglove live view on ws://{args.foxglove_host}:{args.foxglove} "
+            f"(layout: {ROOT / 'docs' / 'foxglove-layout.json'})",
+            flush=True,
+        )
 
     from lander_bringup.session import run_session  # imports rclpy: after the environment is set
 
@@ -192,8 +351,14 @@ def main(argv: list[str] | None = None) -> int:
             env=env,
             log_dir=log_dir,
             commands=node_commands(
-                args, scenario=scenario.source or scenario.name, profile=profile_name, record=record
+                args,
+                scenario=scenario.source or scenario.name,
+                profile=profile_name,
+                record=record,
+                run_token=run_token,
             ),
+            run_token=run_token,
+            links=connection_links(args),
         )
     except KeyboardInterrupt:
         print("\nrun_all: interrupted; every node stopped", file=sys.stderr)
@@ -202,6 +367,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"run_all: {exc}", file=sys.stderr)
         print(f"run_all: logs in {log_dir}", file=sys.stderr)
         return EXIT_SETUP
+    finally:
+        if reservation is not None:
+            reservation.close()
 
     rows = episode_summaries(ends, record)
     print_summary(rows, wall_s=wall)
@@ -214,5 +382,6 @@ def main(argv: list[str] | None = None) -> int:
             mode=args.mode,
             time_factor=args.rate if args.mode == "fast" else 1.0,
             wall_time_s=wall,
+            settings=run_settings(args, scenario),
         )
     return EXIT_LANDED if rows and all(r["landed"] for r in rows) else EXIT_FAILED

@@ -1,4 +1,4 @@
-"""Fuel-aware thrust allocation with the on/off rule inside: a mixed-integer QP solved by DAQP.
+"""Fuel-aware thrust allocation with the on/off rule inside: a mixed-integer QP, solved exactly.
 
 The problem
 -----------
@@ -64,19 +64,43 @@ thrusters at their minimum lift more than the vehicle weighs and an upper thrust
 small lateral force alone, so the optimum is often a diagonal pair below and two or four upper
 thrusters trimming against each other; the tree is larger (see ``bench/bench_control.py``).
 
-Warm start
-----------
+Solving a tick
+--------------
+Most ticks need no branch and bound. There are only 256 on/off patterns, and for each one the best
+thrusts are a convex box QP whose optimal value is a convex function of the wrench. Per pattern the
+allocator keeps a feasible point (an upper bound on that value) and lower bounds that hold for every
+wrench (a supporting plane, the exact quadratic outside the pattern's range, a halfspace bound along
+its last residual), refreshed whenever the pattern is solved
+(:mod:`lander_control.miqp_certificate`, compiled with numba). A tick solves the previous tick's
+optimal pattern first, whose cost is the incumbent, then exactly only the patterns whose lower bound
+lies below it (lowest first, each by an active-set method from its own last working set) and stops
+when no pattern left can beat the incumbent. That is a proof of global optimality over all 256
+patterns, to ``PRUNE_TOLERANCE`` in ``J`` (1e-15; 1 N of residual is about 1e-9), not a heuristic.
+On the recorded ``table2-2`` episodes of the benchmark the median tick solves one pattern QP (the
+previous optimum's) and one tick in a hundred eleven or more: a wrench that moves fast leaves more
+patterns whose bounds are below the incumbent. A pattern QP that does not finish within
+``PATTERN_QP_ITERATION_LIMIT`` iterations sends the tick to DAQP's branch and bound (below), which
+finds the same optimum. The bounds hold for any wrench; :meth:`MiqpAllocator.reset` returns them to
+their set-up state only so that an episode's answers, among equal-cost patterns, do not depend on
+the episodes flown before it. ``pattern_bounds=False`` solves every tick by the branch and bound
+(the benchmark compares the two).
+
+DAQP's branch and bound
+-----------------------
 The DAQP workspace is built once (the matrices are constant per vehicle) and each tick only
 updates the linear term ``f = -A^T w / rho_2 + c``; DAQP keeps its factorisation and starts from the
 last active set. Optionally (``incumbent=True``) the previous tick's on/off pattern is re-solved as
 a plain QP first and its cost is passed as DAQP's ``fval_bound``, which prunes every branch that
 cannot beat it; if the bound was too tight the tree is searched again without it, so the answer is
 the same either way. The controller leaves it off: on the benchmark it saves nodes but not time.
+On ``paper`` the tree is large (19 nodes a tick on average, 43 at most, about 3 us each in DAQP),
+which is why the pattern bounds come first.
 
 Failure
 -------
-Any exit flag other than optimal, a non-finite answer, or one that breaks the on/off rule by more
-than the solver's tolerance is reported as ``success = False`` with the reason; the controller
+A pattern QP that does not finish is not a failure (the tick goes to DAQP). From DAQP, any exit
+flag other than optimal, a non-finite answer, or one that breaks the on/off rule by more than the
+solver's tolerance is reported as ``success = False`` with the reason; the controller
 counts it and falls back to its failure policy (the closest reachable wrench by bounded least
 squares, which the plant then clips, or the previous command). Out-of-reach wrenches are not
 failures here: the residual is a cost, not a constraint, so they give the closest wrench the
@@ -113,20 +137,48 @@ _INF = 1e30
 _SNAP_TOLERANCE = 1e-5
 #: kappa of the tie-break: per-thruster "on" charge relative to eps (see the module docstring).
 ON_CHARGE_RATIO = 0.1
+#: Patterns whose lower bound is within this of the incumbent are not solved (units of J; 1 N of
+#: residual is about 1e-9): the answer is optimal to this, far below the solvers' own tolerances.
+PRUNE_TOLERANCE = 1e-15
+#: Active-set iterations a pattern QP may take before the tick goes to DAQP's branch and bound.
+PATTERN_QP_ITERATION_LIMIT = 100
 
 
 @dataclass(frozen=True)
 class MiqpResult(AllocationResult):
-    nodes: int = 0  # branch-and-bound nodes DAQP explored
+    nodes: int = 0  # branch-and-bound nodes DAQP explored (0: the pattern bounds decided)
     on: np.ndarray | None = None  # (8,) bool: which thrusters are on (None on failure)
+    qp_solves: int = 0  # pattern QPs the bounds left to solve (miqp_certificate)
+
+
+def _optimal_result(
+    thrust_n: np.ndarray, iterations: int, residual_n: float, on: np.ndarray, qp_solves: int
+) -> MiqpResult:
+    """``MiqpResult(...)`` of an optimal tick, filled directly: the frozen dataclass's generated
+    ``__init__`` (one ``object.__setattr__`` per field) costs more than the tick's solve."""
+    result = object.__new__(MiqpResult)
+    result.__dict__.update(
+        thrust_n=thrust_n,
+        success=True,
+        status=DAQP_EXIT_OPTIMAL,
+        message="optimal",
+        iterations=iterations,
+        residual_n=residual_n,
+        nodes=0,
+        on=on,
+        qp_solves=qp_solves,
+    )
+    return result
 
 
 class MiqpAllocator(ThrustAllocator):
-    """Fuel + residual allocation over the plant's on/off set, one DAQP model per vehicle.
+    """Fuel + residual allocation over the plant's on/off set: kept pattern bounds, then DAQP.
 
     Offers the interface of :class:`ThrustAllocator` (``solve``, ``solve_bounded_lsq``,
     ``residual_n``, ``initial_guess_n``); ``solve`` returns thrusts that the plant's clip leaves
-    unchanged.
+    unchanged. ``incumbent`` applies to the branch-and-bound path; ``pattern_bounds=False`` uses
+    that path on every tick (the module docstring has both). The first allocator of a process
+    loads the compiled code (under a second; the first ever on a machine compiles it: 5-7 s).
     """
 
     def __init__(
@@ -137,6 +189,7 @@ class MiqpAllocator(ThrustAllocator):
         config: ControllerConfig,
         *,
         incumbent: bool = False,
+        pattern_bounds: bool = True,
     ):
         super().__init__(matrix, clip.max_n, torque_norm_m, config)
         if not 0.0 <= clip.min_on_n < clip.max_n:
@@ -158,6 +211,9 @@ class MiqpAllocator(ThrustAllocator):
         self._previous_on: np.ndarray | None = None
         self._model = self._build_model()
         self._pattern_model = self._build_pattern_model() if self.incumbent else None
+        #: pattern QP iterations per pattern (0: every tick by DAQP's branch and bound)
+        self._qp_iteration_limit = PATTERN_QP_ITERATION_LIMIT if pattern_bounds else 0
+        self._bounds = self._build_pattern_bounds() if self._m > 0.0 and pattern_bounds else None
 
     # -- set-up --------------------------------------------------------------------------------
     def _build_model(self) -> daqp.Model:
@@ -201,6 +257,53 @@ class MiqpAllocator(ThrustAllocator):
             raise ValueError(f"allocation pattern QP set-up failed (DAQP flag {exit_flag})")
         return model
 
+    def _build_pattern_bounds(self):
+        """The kept bounds of :mod:`~lander_control.miqp_certificate`, first filled at b = 0."""
+        from lander_control import miqp_certificate as mc  # numba: only when miqp is chosen
+
+        self._tick = mc.solve_tick
+        a = np.ascontiguousarray(self._a)
+        h = self._h0 + self.regularisation * np.eye(8)
+        consts = [
+            self.fuel_weight,
+            self.regularisation,
+            self._m,
+            ON_CHARGE_RATIO,
+            PRUNE_TOLERANCE,
+            self.max_thrust_n,
+            self.min_on_n,
+        ]
+        self._cons = np.concatenate([a.ravel(), h.ravel(), self._b_of_w, consts])
+        bounds, state = mc.initial_bounds(self._m)
+        self._perp, n_perp = mc.complements(a)
+        self._ints = np.zeros(mc.INTS_SIZE, dtype=np.int64)
+        self._ints[mc.OFF_N_PERP : mc.OFF_N_PERP + mc.N_PATTERNS] = n_perp
+        self._n_perp = self._ints[mc.OFF_N_PERP : mc.OFF_N_PERP + mc.N_PATTERNS]
+        self._info = self._ints[mc.OFF_INFO : mc.OFF_INFO + 4]
+        self._out = np.empty(9)
+        # read-only, so a result can hold a view of its row
+        self._on_table = np.array(
+            [[(s >> i) & 1 == 1 for i in range(8)] for s in range(mc.N_PATTERNS)]
+        )
+        self._on_table.flags.writeable = False
+        self._exit_optimal = mc.EXIT_OPTIMAL
+        # every pattern solved once (this also compiles or loads the compiled code)
+        flag = self._tick(
+            np.zeros(6),
+            self._cons,
+            self._perp,
+            bounds,
+            state,
+            self._ints,
+            self._out,
+            PATTERN_QP_ITERATION_LIMIT,
+        )
+        if flag != mc.EXIT_OPTIMAL:
+            raise ValueError(f"allocation pattern bounds: set-up solve failed (flag {flag})")
+        self._initial = (bounds.copy(), state.copy(), self._info.copy())
+        self._state = state
+        return bounds
+
     # -- cost ----------------------------------------------------------------------------------
     def objective(self, thrust_n: np.ndarray, wrench: np.ndarray) -> float:
         """J of the module docstring for these thrusts (scaled units), straight from its terms."""
@@ -231,10 +334,36 @@ class MiqpAllocator(ThrustAllocator):
     def solve(self, wrench: np.ndarray, warm_start_n: np.ndarray | None = None) -> MiqpResult:
         """The exact minimiser of J for the (6,) body wrench (force N, torque N m) about ``C~_b``.
 
-        ``warm_start_n`` is accepted for the interface; the warm start is DAQP's own workspace
-        (and, with ``incumbent``, the previous on/off pattern).
+        ``warm_start_n`` is accepted for the interface; the warm start is the kept pattern bounds
+        (and on the branch-and-bound path DAQP's own workspace).
         """
-        wrench = np.asarray(wrench, dtype=float)
+        # contiguous float64, the one signature the compiled tick has (which reads six numbers)
+        wrench = np.ascontiguousarray(wrench, dtype=float)
+        if wrench.shape != (6,):
+            raise ValueError(f"wrench must have shape (6,), got {wrench.shape}")
+        if self._bounds is not None and self._qp_iteration_limit > 0:
+            info = self._info
+            flag = self._tick(
+                wrench,
+                self._cons,
+                self._perp,
+                self._bounds,
+                self._state,
+                self._ints,
+                self._out,
+                self._qp_iteration_limit,
+            )
+            if flag == self._exit_optimal:
+                self._previous_on = on = self._on_table[info[0]]
+                out = self._out
+                return _optimal_result(
+                    out[:8].copy(), int(info[2]), float(out[8]), on, int(info[1])
+                )
+            # a pattern QP did not finish: this tick by DAQP's branch and bound
+        return self._solve_bnb(wrench)
+
+    def _solve_bnb(self, wrench: np.ndarray) -> MiqpResult:
+        """The same optimum by DAQP's branch and bound over the binaries (the reference path)."""
         fx = self._linear_term(wrench)
         m = self._m
         self._f[:8] = fx
@@ -303,5 +432,14 @@ class MiqpAllocator(ThrustAllocator):
         )
 
     def reset(self) -> None:
-        """Forget the previous tick's on/off pattern (a new episode)."""
+        """A new episode: forget the previous on/off pattern and return to the set-up bounds.
+
+        The kept bounds hold for any wrench, so this is not needed for exactness; it makes an
+        episode's answers independent of the episodes before it (among equal-cost patterns).
+        """
         self._previous_on = None
+        if self._bounds is not None:
+            bounds, state, info = self._initial
+            self._bounds[...] = bounds
+            self._state[...] = state
+            self._info[...] = info

@@ -15,7 +15,8 @@ key is checked, so a typo is an error naming it::
     target: {position_m, velocity_m_s}
     constraints: {max_propellant_fraction: 0.7, ...}  # the fields of problem.PathConstraints
     discretisation: {nodes_per_second: 15}      # or {n_nodes: 200}
-    time_of_flight_s: null                      # a number fixes t_f and skips the search
+    time_of_flight_s: null                      # a number fixes t_f and skips the search;
+                                                # "paper": the paper section's t_f_guidance_s
     episode: {timeout_s, settle_window_s, settle_speed_m_s, max_tilt_deg, bounds_m: {min, max}}
     paper: {t_f_guidance_s, ...}                # the published figures of the input set
     plant: {dry_mass_scale: 1.0, thrust_scale: 1.0}  # the simulated vehicle vs the profile
@@ -43,19 +44,36 @@ from lander_core.problem import (
     build_problem,
     time_of_flight_errors,
 )
-from lander_core.profile import DEFAULT_PROFILE, VehicleProfile
+from lander_core.profile import DEFAULT_PROFILE, VehicleProfile, gravity_error
 from lander_core.validate import (
     ConfigError,
     integer,
     number,
     reject_unknown,
     section,
+    shown,
     text,
     vector,
 )
 
 #: The scenario flown when none is named (the paper's hardest input set: wind #3, far start).
 DEFAULT_SCENARIO = "table2-6"
+
+
+class TimeOfFlight(enum.Enum):
+    """Which time of flight a run's guidance flies (``time_of_flight`` of the run)."""
+
+    SCENARIO = "scenario"  # what the scenario file says (a number, "paper" or null)
+    SEARCHED = "searched"  # the fuel-optimal t_f found by the search
+    PAPER = "paper"  # the paper's, from the scenario's paper.t_f_guidance_s
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(m.value for m in cls)
+
+
+#: ``time_of_flight_s`` naming the paper's time of flight.
+PAPER_TIME_OF_FLIGHT = "paper"
 
 
 class WindModel(enum.Enum):
@@ -67,6 +85,10 @@ class DensityModel(enum.Enum):
     CONSTANT = "constant"
     TROPOSPHERE = "troposphere"  # rho = rho_0 (1 - lapse z / t0) ** exponent  (Table 1, #3)
 
+
+#: Longest episode timeout a scenario may set, s of simulation time (the simulator keeps flying
+#: an episode until it ends or times out).
+MAX_EPISODE_TIMEOUT_S = 3600.0
 
 #: Below this value of (z + z_offset) / z_ref the log profile is evaluated at it instead, so a
 #: body below the profile's origin (z < -z_offset) gets a finite wind.
@@ -210,10 +232,25 @@ class Scenario:
         """
         if self.vehicle is not None:
             raise ConfigError(
-                f"scenario {self.name!r}.vehicle: an inline guidance vehicle can be planned for "
-                "but not flown; name a vehicle profile instead"
+                f"scenario {shown(self.name)}.vehicle: an inline guidance vehicle can be planned "
+                "for but not flown; name a vehicle profile instead"
             )
         return override or self.profile or default
+
+    def with_time_of_flight(self, choice: TimeOfFlight | str) -> Scenario:
+        """This scenario flying the time of flight ``choice`` names (:class:`TimeOfFlight`)."""
+        try:
+            choice = TimeOfFlight(choice)
+        except ValueError:
+            raise ConfigError(
+                f"time_of_flight: must be one of {', '.join(TimeOfFlight.names())}, got {choice!r}"
+            ) from None
+        if choice is TimeOfFlight.SEARCHED:
+            return replace(self, time_of_flight_s=None)
+        if choice is TimeOfFlight.PAPER:
+            t_f_s = _paper_time_of_flight(self.paper, f"scenario {self.name!r}")
+            return replace(self, time_of_flight_s=t_f_s)
+        return self
 
     def guidance_problem(
         self,
@@ -242,18 +279,20 @@ class Scenario:
                 name=self.name,
             )
         except ConfigError as exc:
-            raise ConfigError(f"scenario {self.name!r}.{exc}") from exc
+            raise ConfigError(f"scenario {shown(self.name)}.{exc}") from exc
 
 
 def load_wind(name_or_path: str | os.PathLike[str]) -> WindProfile:
     path = files.resolve(name_or_path, "winds")
-    return wind_from_dict(files.load_yaml(path), where=f"wind {Path(path).stem!r}")
+    return wind_from_dict(files.load_yaml(path), where=f"wind {shown(Path(path).stem)}")
 
 
 _WIND_KEYS = {"name", "description", "velocity", "density"}
 
 
 def wind_from_dict(data: dict[str, Any], *, where: str = "wind") -> WindProfile:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {shown(data)}")
     reject_unknown(data, _WIND_KEYS, where)
     v = section(data, "velocity", where)
     wv = f"{where}.velocity"
@@ -262,7 +301,8 @@ def wind_from_dict(data: dict[str, Any], *, where: str = "wind") -> WindProfile:
         model = WindModel(text(v, "model", wv))
     except ValueError as exc:
         raise ConfigError(
-            f"{wv}.model: must be one of {[m.value for m in WindModel]}, got {v.get('model')!r}"
+            f"{wv}.model: must be one of {[m.value for m in WindModel]}, "
+            f"got {shown(v.get('model'))}"
         ) from exc
     d = section(data, "density", where)
     wd = f"{where}.density"
@@ -271,7 +311,8 @@ def wind_from_dict(data: dict[str, Any], *, where: str = "wind") -> WindProfile:
         dmodel = DensityModel(text(d, "model", wd))
     except ValueError as exc:
         raise ConfigError(
-            f"{wd}.model: must be one of {[m.value for m in DensityModel]}, got {d.get('model')!r}"
+            f"{wd}.model: must be one of {[m.value for m in DensityModel]}, "
+            f"got {shown(d.get('model'))}"
         ) from exc
     troposphere = dmodel is DensityModel.TROPOSPHERE
     return WindProfile(
@@ -313,19 +354,21 @@ def scenario_from_dict(
     """Validate a parsed file; relative ``*.yaml`` paths in it are read from ``base_dir`` (default:
     the folder of ``source``). A bad or unknown key raises :class:`ConfigError` naming it."""
     if not isinstance(data, dict):
-        raise ConfigError(f"scenario: expected a mapping, got {data!r}")
+        raise ConfigError(f"scenario: expected a mapping, got {shown(data)}")
     name = data.get("name", Path(source).stem if source else "?")
-    w = f"scenario {name!r}"
+    w = f"scenario {shown(name)}"
     reject_unknown(data, _SCENARIO_KEYS, w)
     folder = Path(base_dir) if base_dir is not None else (Path(source).parent if source else None)
 
     profile = data.get("profile")
     if profile is not None and not isinstance(profile, str):
-        raise ConfigError(f"{w}.profile: must be a profile name or path, got {profile!r}")
+        raise ConfigError(f"{w}.profile: must be a profile name or path, got {shown(profile)}")
     vehicle = _vehicle(data, w) if "vehicle" in data else None
     if vehicle is not None and profile:
         raise ConfigError(f"{w}: give either vehicle (inline) or profile, not both")
     gravity = vector(data, "gravity_m_s2", w) if "gravity_m_s2" in data else None
+    if gravity is not None and gravity_error(gravity):
+        raise ConfigError(f"{w}.gravity_m_s2: {gravity_error(gravity)}")
 
     wind_value = data.get("wind", "wind1")
     if isinstance(wind_value, str):
@@ -333,7 +376,9 @@ def scenario_from_dict(
     elif isinstance(wind_value, dict):
         wind = wind_from_dict(wind_value, where=f"{w}.wind")
     else:
-        raise ConfigError(f"{w}.wind: must be a wind name, path or mapping, got {wind_value!r}")
+        raise ConfigError(
+            f"{w}.wind: must be a wind name, path or mapping, got {shown(wind_value)}"
+        )
 
     ini = section(data, "initial", w)
     reject_unknown(ini, _STATE_KEYS, f"{w}.initial")
@@ -347,7 +392,11 @@ def scenario_from_dict(
             raise ConfigError(
                 f"{w}.{label}.position_m: {pos.tolist()} lies outside episode.bounds_m"
             )
-    tof = number(data, "time_of_flight_s", w, default=None, allow_none=True)
+    paper = _paper(data, w)
+    if data.get("time_of_flight_s") == PAPER_TIME_OF_FLIGHT:
+        tof = _paper_time_of_flight(paper, w)
+    else:
+        tof = number(data, "time_of_flight_s", w, default=None, allow_none=True)
     _raise_first(time_of_flight_errors(tof), w)
     return Scenario(
         name=text(data, "name", w, default=name),
@@ -364,16 +413,19 @@ def scenario_from_dict(
         discretisation=_discretisation(data, w),
         time_of_flight_s=tof,
         episode=episode,
-        paper=_paper(data, w),
+        paper=paper,
         source=source,
         plant=_plant(data, w),
     )
 
 
 def _optional_section(data: dict[str, Any], key: str, where: str) -> dict[str, Any]:
-    value = data.get(key) or {}
+    """A section that may be left out or null (its defaults), else a mapping."""
+    value = data.get(key)
+    if value is None:
+        return {}
     if not isinstance(value, dict):
-        raise ConfigError(f"{where}.{key}: expected a mapping, got {value!r}")
+        raise ConfigError(f"{where}.{key}: expected a mapping, got {shown(value)}")
     return value
 
 
@@ -425,7 +477,15 @@ def _episode(data: dict[str, Any], w: str) -> EpisodeLimits:
     bounds = _optional_section(ep, "bounds_m", we)
     reject_unknown(bounds, _BOUNDS_KEYS, f"{we}.bounds_m")
     episode = EpisodeLimits(
-        timeout_s=number(ep, "timeout_s", we, default=60.0, min_value=0, strict_min=True),
+        timeout_s=number(
+            ep,
+            "timeout_s",
+            we,
+            default=60.0,
+            min_value=0,
+            strict_min=True,
+            max_value=MAX_EPISODE_TIMEOUT_S,
+        ),
         settle_window_s=number(
             ep, "settle_window_s", we, default=3.0, min_value=0, strict_min=True
         ),
@@ -461,6 +521,14 @@ def _plant(data: dict[str, Any], w: str) -> PlantError:
             for key in ("dry_mass_scale", "thrust_scale")
         }
     )
+
+
+def _paper_time_of_flight(paper: PaperFigures, where: str) -> float:
+    if paper.t_f_guidance_s is None:
+        raise ConfigError(
+            f"{where}.time_of_flight_s: 'paper' needs paper.t_f_guidance_s, which is not given"
+        )
+    return float(paper.t_f_guidance_s)
 
 
 def _relative(value: str, folder: Path | None) -> str:

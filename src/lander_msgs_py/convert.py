@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
 from lander_msgs.msg import (
     AppliedThrust,
     EpisodeStatus,
@@ -134,6 +135,16 @@ def applied_to_msg(
     return msg
 
 
+def wrench_to_msg(force_body_n, torque_body_n_m, *, stamp: Time) -> WrenchStamped:
+    """A desired wrench (body frame, about the controller's centre-of-mass estimate)."""
+    msg = WrenchStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = BODY_FRAME
+    _set_vec(msg.wrench.force, force_body_n)
+    _set_vec(msg.wrench.torque, torque_body_n_m)
+    return msg
+
+
 # --- guidance path -----------------------------------------------------------------------------
 
 
@@ -172,6 +183,7 @@ def status_to_msg(
     fuel_used_kg: float,
     stale_commands: int,
     rejected_commands: int,
+    oversize_commands: int = 0,
 ) -> EpisodeStatus:
     msg = EpisodeStatus()
     msg.header.stamp = time_msg(t_s)
@@ -188,6 +200,7 @@ def status_to_msg(
     msg.fuel_used_kg = float(fuel_used_kg)
     msg.stale_commands = int(stale_commands)
     msg.rejected_commands = int(rejected_commands)
+    msg.oversize_commands = int(oversize_commands)
     return msg
 
 
@@ -198,8 +211,11 @@ def status_to_msg(
 _REQUEST_LIMITS = tuple(k for k in PathConstraints.keys() if k != "max_propellant_fraction")
 
 
-def problem_to_request(problem: GuidanceProblem, *, profile: str = "") -> PlanPath.Request:
-    """The request for ``problem``; ``profile`` names the vehicle profile it was built from.
+def problem_to_request(
+    problem: GuidanceProblem, *, profile: str = "", run_token: str = ""
+) -> PlanPath.Request:
+    """The request for ``problem``; ``profile`` names the vehicle profile it was built from and
+    ``run_token`` is the run's token (:mod:`lander_msgs_py.rosenv`), when it has one.
 
     ``None`` (off, or lambda left to the profile, or a searched t_f) travels as 0. The request
     carries a node rate, not a node count: a problem with ``discretisation.n_nodes`` raises
@@ -212,6 +228,7 @@ def problem_to_request(problem: GuidanceProblem, *, profile: str = "") -> PlanPa
         )
     req = PlanPath.Request()
     req.profile = profile
+    req.run_token = run_token
     v = problem.vehicle
     req.dry_mass_kg, req.wet_mass_kg = float(v.dry_mass_kg), float(v.wet_mass_kg)
     req.thrust_min_n, req.thrust_max_n = float(v.thrust_min_n), float(v.thrust_max_n)

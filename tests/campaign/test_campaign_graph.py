@@ -10,6 +10,10 @@ import sys
 
 import pytest
 from campaign_helpers import FIGURE_KEYS, ROOT, episodes, results, run_campaign
+from mcap.reader import make_reader
+
+from lander_bringup.graph_engine import GraphEngine
+from lander_msgs_py import rosenv, topics
 
 pytestmark = pytest.mark.graph
 
@@ -50,13 +54,35 @@ def test_lockstep_draws_fly_as_run_all_and_the_offline_engine_fly_them(child_env
 def test_table2_preset_on_the_graph_engine_keeps_its_outputs(child_env, tmp_path):
     folder = tmp_path / "campaign"
     done = run_campaign(child_env, "--preset", "table2", "--sets", "table2-1", "--episodes", "1",
-                        "--mode", "lockstep", "--out", str(folder))  # fmt: skip
+                        "--mode", "lockstep", "--bridge", "--out", str(folder))  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     table = (folder / "table2.md").read_text()
     assert "mode lockstep" in table and "| table2-1 | wind1 | (40, 40, 60) | 1/1 |" in table
+    assert "time of flight the paper's (13 s)" in table.splitlines()[0]
+    # the scheduling table, from the recording's timing reports: lockstep misses nothing
+    (timing,) = [line for line in table.splitlines() if line.startswith("| table2-1 | 0 / 0 / 0 |")]
+    assert "| 100.0 % / 100.0 % | 0 | 0 | 0 |" in timing
     assert (folder / "table2-1.mcap").stat().st_size > 10_000
     assert list((folder / "figures" / "table2-1").glob("*.png"))
     (result,) = results(folder).values()
     (episode,) = result["episodes"]
     assert episode["landed"] and episode["guidance_status"] == "optimal"
     assert episode["rmse_position_m"] is not None
+    assert episode["t_f_guidance_s"] == 13.0
+    # --bridge: the standard messages were published and recorded
+    assert len(list((folder / "logs").glob("worker-*/graph-1/viz.log"))) == 1
+    with open(folder / "table2-1.mcap", "rb") as stream:
+        recorded = {c.topic for c in make_reader(stream).get_summary().channels.values()}
+    assert {topics.ODOMETRY.name, topics.BODY_TRANSFORM.name} <= recorded, sorted(recorded)
+
+
+def test_workers_on_one_machine_hold_domains_of_their_own():
+    first, second = GraphEngine(), GraphEngine()
+    try:
+        assert first.domain_id != second.domain_id
+        # held while the workers live: every probe on this machine sees them taken
+        assert {first.domain_id, second.domain_id} <= rosenv.domains_in_use()
+        assert first._run_token != second._run_token
+    finally:
+        first.close()
+        second.close()

@@ -51,9 +51,14 @@ def test_each_draw_flies_again_from_its_file_as_the_offline_runner_flies_it(refe
         )  # fmt: skip
         alone = json.loads(again.stdout)
         (episode,) = found[name]["episodes"]
-        alone.pop("wall_time_s"), episode.pop("wall_time_s")
-        assert episode.pop("episode") == 1
-        assert episode == alone  # bit for bit: a fresh planner and the campaign's reused one
+        alone.pop("wall_time_s")
+        assert episode["episode"] == 1
+        # bit for bit: a fresh planner and the campaign's reused one
+        assert {k: episode[k] for k in alone} == alone
+        # and the campaign analysed the episode as a recording is analysed
+        assert episode["rmse_position_m"] > 0 and episode["n_commands"] > 0
+        # (lockstep order, nothing injected: every step flies the command of its own state)
+        assert list(episode["command_age_histogram"]) == ["0"]
     plan = json.loads((folder / "campaign.json").read_text())
     assert plan["summary"]["draws"] == 4
     assert sum(plan["summary"]["counts"].values()) == 4
@@ -127,9 +132,50 @@ def test_table2_preset_on_the_offline_engine(child_env, tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     table = (folder / "table2.md").read_text()
     assert "engine offline" in table and "| table2-1 | wind1 | (40, 40, 60) | 1/1 |" in table
+    assert "time of flight the paper's (13 s)" in table.splitlines()[0]
+    assert "| t_f guidance (s) |" in table and "| 13.00 / 13.00 |" in table
+    # the scheduling table: every step flew the command of its own state
+    (timing,) = [line for line in table.splitlines() if line.startswith("| table2-1 | 0 / 0 / 0 |")]
+    assert "| 100.0 % / 100.0 % |" in timing
     assert (folder / "table2.csv").is_file() and (folder / "table2.png").is_file()
     (result,) = results(folder).values()
     assert result["episodes"][0]["guidance_status"] == "optimal"
+    assert json.loads((folder / "campaign.json").read_text())["rows"][0]["landed"] == 1
+
+
+def test_injected_command_age_flies_as_the_offline_runner_flies_it_and_compares(
+    child_env, tmp_path
+):
+    plain, late = tmp_path / "plain", tmp_path / "late"
+    common = ("--preset", "table2", "--sets", "table2-2", "--episodes", "2", "--engine", "offline")
+    done = run_campaign(child_env, *common, "--out", str(plain))
+    assert done.returncode in (0, 1), done.stderr[-3000:]
+    latency = ("--latency", "dist:0=1,3=1", "--latency-seed", "7")
+    done = run_campaign(child_env, *common, *latency, "--out", str(late))
+    assert done.returncode in (0, 1), done.stderr[-3000:]
+    again = subprocess.run(
+        [sys.executable, "-m", "lander_bringup.offline", "--scenario", "table2-2",
+         "--episodes", "2", *latency, "--json"],
+        env=child_env, capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )  # fmt: skip
+    alone = json.loads(again.stdout)
+    found = results(late)["table2-2"]["episodes"]
+    for row, flown in zip(found, alone, strict=True):
+        flown.pop("wall_time_s")
+        assert {k: row[k] for k in flown} == flown  # seeded with (7, episode) alike
+        assert {"0", "3"} <= set(row["command_age_histogram"]) <= {"0", "1", "2", "3"}
+        assert row["command_age_max_ticks"] == 3
+    assert found[0]["command_age_histogram"] != found[1]["command_age_histogram"]
+    header = (late / "table2.md").read_text().splitlines()[0]
+    assert "injected command age dist:0=1,3=1 (seed 7)" in header
+
+    done = run_campaign(child_env, "--compare", str(plain), str(late))
+    assert done.returncode == 0, done.stderr
+    compared = (plain / "compare.md").read_text()
+    assert compared == done.stdout.rstrip("\n") + "\n"
+    (row,) = [line for line in compared.splitlines() if line.startswith("| table2-2 |")]
+    reference, injected = row.split("|")[-2].strip().split(" / ")  # p50 p95 max, in ticks
+    assert reference == "0 0 0" and injected.split()[2] == "3", row
 
 
 def test_bad_options_stop_before_anything_runs(child_env, tmp_path):
@@ -145,6 +191,12 @@ def test_bad_options_stop_before_anything_runs(child_env, tmp_path):
         ),
         (("--resume", str(tmp_path / "none")), "not a campaign folder"),
         (("--backend", "ray", "--engine", "offline", "--sets", "table2-1"), "--address"),
+        (("--engine", "offline", "--free-clock"), "--free-clock: an option of the graph engine"),
+        (("--engine", "offline", "--bridge"), "--bridge: an option of the graph engine"),
+        (("--mode", "realtime", "--latency", "fixed:1"), "not realtime"),
+        (("--engine", "offline", "--latency", "fixed:-1"), "--latency"),
+        (("--preset", "envelope", "--tof", "paper"), "--tof paper: an envelope draw"),
+        (("--compare", str(tmp_path / "none")), "no campaign.json"),
     ):
         done = run_campaign(child_env, *args, "--out", str(tmp_path / "c"))
         assert done.returncode == 2, (args, done.stderr)

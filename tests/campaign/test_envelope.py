@@ -97,6 +97,14 @@ def test_plant_errors_and_latency_when_switched_on():
     assert all(0.95 <= d.plant.dry_mass_scale <= 1.05 for d in draws)
     assert all(0.97 <= d.plant.thrust_scale <= 1.03 for d in draws)
     assert {d.latency for d in draws} == {"fixed:1", "fixed:2"}
+    # each draw's ages are its own: a latency seed per draw, the same when drawn again
+    assert len({d.latency_seed for d in draws}) == len(draws)
+    assert [draw(env, 4, i).latency_seed for i in range(3)] == [d.latency_seed for d in draws[:3]]
+    header = scenario_yaml(env, draws[0]).splitlines()[3]
+    assert header == (
+        f"# (this draw is flown with --latency {draws[0].latency} --latency-seed "
+        f"{draws[0].latency_seed})"
+    )
     with_errors = load_envelope("envelope-errors")  # extends envelope, half with errors
     assert with_errors.base == load_envelope("envelope").base
     share = np.mean([not draw(with_errors, 4, i).plant.nominal for i in range(1000)])

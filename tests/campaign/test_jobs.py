@@ -1,4 +1,4 @@
-"""Jobs and the result store: pass-through options, a failing job as a result, the dispatch
+"""Jobs and the result store: the pass-through GNC option, a failing job as a result, the dispatch
 rule with a worker that dies, the store's pending jobs."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from lander_bringup.backends import dispatch
-from lander_bringup.jobs import DONE, ERROR, LOST, EngineError, Job, pass_through, run_job
+from lander_bringup.jobs import DONE, ERROR, LOST, EngineError, Job, gnc_pass_through, run_job
 from lander_bringup.store import ResultStore
 
 pytestmark = pytest.mark.pure
@@ -16,20 +16,18 @@ def _without(scenario, profile, *, control=None):
     return None
 
 
-def _with(scenario, profile, *, gnc="paper", latency=None):
+def _with(scenario, profile, *, gnc="paper"):
     return None
 
 
-def test_gnc_and_latency_pass_through_only_where_the_engine_takes_them():
-    job = Job(id="a", scenario="table2-1")
-    assert pass_through(_without, job, "x") == {}
-    assert pass_through(_without, Job(id="a", scenario="s", gnc="paper"), "x") == {}
+def test_gnc_passes_through_only_where_the_engine_takes_it():
+    assert gnc_pass_through(_without, Job(id="a", scenario="table2-1"), "x") == {}
+    assert gnc_pass_through(_without, Job(id="a", scenario="s", gnc="paper"), "x") == {}
     with pytest.raises(EngineError, match="x has no gnc option"):
-        pass_through(_without, Job(id="a", scenario="s", gnc="improved"), "x")
-    with pytest.raises(EngineError, match=r"x has no latency option \(--latency fixed:2\)"):
-        pass_through(_without, Job(id="a", scenario="s", latency="fixed:2"), "x")
-    both = Job(id="a", scenario="s", gnc="improved", latency="fixed:2")
-    assert pass_through(_with, both, "x") == {"gnc": "improved", "latency": "fixed:2"}
+        gnc_pass_through(_without, Job(id="a", scenario="s", gnc="improved"), "x")
+    assert gnc_pass_through(_with, Job(id="a", scenario="s", gnc="improved"), "x") == {
+        "gnc": "improved"
+    }
 
 
 def test_a_job_that_cannot_fly_is_an_error_result(tmp_path):

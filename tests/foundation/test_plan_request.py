@@ -72,7 +72,11 @@ def test_the_control_nodes_request_gives_the_guidance_the_scenarios_problem():
     assert req.profile == "gfoldlander"
     back = convert.request_to_problem(req)
     _assert_same(back, problem)
-    assert back.constraints.max_thrust_tilt_deg is None and back.time_of_flight_s is None
+    # the Table 2 scenarios fly the paper's time of flight (their paper.t_f_guidance_s)
+    assert back.constraints.max_thrust_tilt_deg is None and back.time_of_flight_s == 14.0
+    searched = load_scenario("table2-6").with_time_of_flight("searched").guidance_problem(gfold)
+    req = convert.problem_to_request(searched, profile="gfoldlander")
+    assert convert.request_to_problem(req).time_of_flight_s is None
 
 
 def test_zeros_are_filled_from_the_profile_else_the_paper():
@@ -113,3 +117,11 @@ def test_a_node_count_cannot_travel_and_an_unknown_profile_is_named():
     req = convert.problem_to_request(problem, profile="no-such-profile")
     with pytest.raises(ConfigError, match="unknown profile 'no-such-profile'"):
         convert.request_to_problem(req)
+
+
+def test_the_run_token_travels_in_the_request_and_nowhere_else():
+    problem = _explicit_problem()
+    req = convert.problem_to_request(problem, run_token="abc123")
+    assert req.run_token == "abc123"
+    assert convert.problem_to_request(problem).run_token == ""
+    _assert_same(convert.request_to_problem(req), problem)  # not part of the problem

@@ -286,9 +286,10 @@ def test_refused_commands_never_reach_the_physics_and_are_counted(make_peers, dr
     assert 0.5 * free_fall_m_s < status.touchdown_speed_m_s < free_fall_m_s
 
 
-def test_fast_mode_publishes_clock_in_steps_of_one_tick(make_peers, drop_scenario):
+def test_free_running_fast_mode_publishes_clock_in_steps_of_one_tick(make_peers, drop_scenario):
     time_factor = 4.0
-    p = make_peers(drop_scenario, "fast", time_factor=time_factor)
+    # this fake controller sends no timing reports: the clock runs free of the controller
+    p = make_peers(drop_scenario, "fast", time_factor=time_factor, fast_barrier=False)
     # one tick of simulation time per 1/(60 x time factor) s of a wall timer
     (timer,) = list(p.sim.timers)
     assert timer.timer_period_ns == pytest.approx(PUBLISH_DT_S / time_factor * 1e9, abs=1.0)
@@ -347,3 +348,229 @@ def test_reset_with_the_current_episode_number_is_refused(make_peers, drop_scena
     assert (held.tick, held.phase) == (0, LanderState.PHASE_WAITING)
     np.testing.assert_allclose(_pos(held), R0_M, atol=1e-6)
     assert p.late_status()[-1].episode == 2
+
+
+def test_an_oversize_command_is_clipped_counted_and_the_count_reaches_the_status(
+    make_peers, drop_scenario
+):
+    p = make_peers(drop_scenario, "lockstep")
+    assert p.reset(1).success
+    p.wait_state(lambda s: s.phase == LanderState.PHASE_WAITING)
+    p.command(0, [1.0e12, 0.0, 0.0, 0.0], [CLIP.max_n] * 4)  # one far above max_n
+    p.wait_state(lambda s: s.tick == 1)
+    assert p.graph.spin_until(lambda: p.applied, 2.0)
+    np.testing.assert_allclose(p.applied[0].upper_n, [CLIP.max_n, 0.0, 0.0, 0.0], rtol=1e-12)
+    p.command(1, [CLIP.max_n] * 4, [CLIP.max_n * (1 + 1e-9)] * 4)  # at the limit: not oversize
+    p.wait_state(lambda s: s.tick == 2)
+    p.command(2, [0.0] * 4, [0.0, 2.0 * CLIP.max_n, 0.0, 0.0])  # oversize again
+    p.wait_state(lambda s: s.tick == 3)
+    tick = 3
+    while True:  # then every thruster off until the drop ends the episode
+        p.command(tick)
+        state = p.wait_state(lambda s, t=tick: s.tick == t + 1)
+        tick += 1
+        if state.phase == LanderState.PHASE_ENDED:
+            break
+        assert tick < 600, "the drop never ended"
+    status = p.late_status()[-1]
+    assert status.phase == LanderState.PHASE_ENDED
+    assert (status.oversize_commands, status.rejected_commands) == (2, 0)
+    assert p.reset(2).success  # a new episode counts from zero
+    assert p.late_status()[-1].oversize_commands == 0
+
+
+@pytest.fixture
+def bad_scenarios(tmp_path, drop_scenario):
+    good = open(drop_scenario).read()
+    cases = {
+        "non-utf8": b"name: x\n\xff\xfe\n",
+        "a list": b"[1, 2]\n",
+        "episode a list": good.replace("episode:\n", "episode: [1, 2]\nx_episode:\n").encode(),
+        "too large": good.encode() + b"#" * (1 << 20),
+        "deep": b"wind: " + b"[" * 500 + b"]" * 500 + b"\n",
+        "alias bomb": (
+            b"a0: &a0 [x, x, x, x, x, x, x, x, x]\n"
+            + b"".join(
+                f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]\n".encode() for i in range(1, 9)
+            )
+            + b"name: *a8\n"
+        ),
+    }
+    out = {}
+    for label, content in cases.items():
+        path = tmp_path / f"bad_{label.replace(' ', '_')}.yaml"
+        path.write_bytes(content)
+        out[label] = str(path)
+    out["a folder"] = str(tmp_path)
+    out["missing"] = str(tmp_path / "missing.yaml")
+    out["a name too long"] = "s" * 5000
+    return out
+
+
+def test_a_reset_to_a_scenario_no_loader_reads_is_refused_and_changes_nothing(
+    make_peers, drop_scenario, bad_scenarios
+):
+    p = make_peers(drop_scenario, "lockstep")
+    assert p.reset(1).success
+    p.wait_state(lambda s: s.phase == LanderState.PHASE_WAITING)
+    for number, (label, path) in enumerate(bad_scenarios.items(), start=2):
+        resp = call(p.graph, p.reset_client, ResetEpisode.Request(episode=number, scenario=path))
+        assert not resp.success, label
+        assert resp.message and len(resp.message) < 1500, (label, resp.message[:300])
+    assert p.sim.episode == 1 and p.sim.scenario.name == "drop"
+    # the node keeps serving, with the plant it had: a good reset holds the vehicle at r_0
+    resp = call(p.graph, p.reset_client, ResetEpisode.Request(episode=50, scenario=drop_scenario))
+    assert resp.success, resp.message
+    held = p.wait_state(lambda s: s.episode == 50 and s.phase == LanderState.PHASE_WAITING)
+    np.testing.assert_allclose(_pos(held), R0_M, atol=1e-6)
+
+
+def test_a_simulator_with_a_run_token_refuses_a_reset_without_it(make_peers, drop_scenario):
+    from lander_msgs_py import rosenv
+
+    p = make_peers(drop_scenario, "lockstep", **{rosenv.RUN_TOKEN_PARAMETER: "this-run"})
+    for given, why in (("", "missing"), ("another-run", "not this run's token")):
+        request = ResetEpisode.Request(episode=1, run_token=given)
+        resp = call(p.graph, p.reset_client, request)
+        assert not resp.success and resp.message.startswith(f"run_token: {why}")
+    p.spin_for(0.2)
+    assert p.states == [], "a refused reset must not start an episode"
+    request = ResetEpisode.Request(episode=1, run_token="this-run")
+    assert call(p.graph, p.reset_client, request).success
+    p.wait_state(lambda s: s.episode == 1 and s.phase == LanderState.PHASE_WAITING)
+    # a stray's reset cannot end the running episode
+    p.command(0)
+    p.wait_state(lambda s: s.tick == 1)
+    stray = call(p.graph, p.reset_client, ResetEpisode.Request(episode=2, run_token="x"))
+    assert not stray.success
+    assert p.sim.episode == 1 and p.sim.phase != LanderState.PHASE_ENDED
+
+
+# --- fast mode: the clock waits for the controller ---------------------------------------------
+
+
+class SlowController:
+    """A fake controller that takes ``work_s`` of wall time per control tick: at most one
+    /clock message is handled per period of a wall timer (older ones are dropped, as a late
+    timer drops ticks). It answers each handled clock with a command from the latest state and
+    a timing report, and each state with a STATE report, as the control node does."""
+
+    TICK_NS = 10**9 // 60  # a 60 Hz controller; the simulator merges it with its own tick
+
+    def __init__(self, p: SimPeers, work_s: float) -> None:
+        from lander_msgs.msg import ControlTiming
+
+        self.msg_type = ControlTiming
+        self.node = p.graph.node("slow_control")
+        self.cmd_pub = topics.publisher(self.node, topics.COMMAND)
+        self.timing_pub = topics.publisher(self.node, topics.TIMING)
+        self.node.create_subscription(Clock, topics.CLOCK.name, self._on_clock, 10)
+        topics.subscription(self.node, topics.STATE, self._on_state)
+        self.node.create_timer(work_s, self._work)
+        self.pending_ns: int | None = None
+        self.state: LanderState | None = None
+        self.handled_ns = 0
+        self.tick = 0
+        self.episode = 0
+        self.silent = False
+        self.commands: dict[int, ThrustCommand] = {}
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.pending_ns = msg.clock.sec * 10**9 + msg.clock.nanosec
+
+    def _on_state(self, msg: LanderState) -> None:
+        if msg.episode != self.episode:
+            self.episode, self.tick = msg.episode, 0
+        self.state = msg
+        self._report(self.msg_type.EVENT_STATE)
+
+    def _work(self) -> None:
+        if self.pending_ns is None or self.silent:
+            return
+        now_ns, self.pending_ns = self.pending_ns, None
+        s = self.state
+        if s is not None and s.phase != LanderState.PHASE_ENDED:
+            self.tick += 1
+            cmd = ThrustCommand(episode=s.episode, tick=self.tick, state_tick=s.tick)
+            self.cmd_pub.publish(cmd)
+            self.commands[self.tick] = cmd
+        self.handled_ns = now_ns
+        self._report(self.msg_type.EVENT_TIMER)
+
+    def _report(self, event: int) -> None:
+        from builtin_interfaces.msg import Time
+
+        out = self.msg_type(event=event, mode="fast", command_tick=self.tick)
+        if self.state is not None:
+            out.episode, out.state_tick = self.state.episode, self.state.tick
+        out.handled_until = Time(sec=self.handled_ns // 10**9, nanosec=self.handled_ns % 10**9)
+        due = self.handled_ns + self.TICK_NS
+        out.next_due = Time(sec=due // 10**9, nanosec=due % 10**9)
+        self.timing_pub.publish(out)
+
+    def ages(self, applied: list[AppliedThrust]) -> list[int]:
+        flown = [a for a in applied if a.command_tick]
+        return [a.tick - self.commands[a.command_tick].state_tick for a in flown]
+
+
+def _fast_peers(make_peers, drop_scenario, **extra) -> tuple[SimPeers, SlowController]:
+    p = make_peers(drop_scenario, "fast", time_factor=50.0, **extra)
+    slow = SlowController(p, work_s=0.02)
+    assert p.graph.spin_until(
+        lambda: (
+            slow.timing_pub.get_subscription_count() > 0
+            and slow.cmd_pub.get_subscription_count() > 0
+            and slow.node.count_publishers(topics.CLOCK.name) > 0
+        )
+    ), "sim_node never connected to the slow controller"
+    return p, slow
+
+
+def test_fast_mode_waits_for_a_slow_controller_instead_of_flying_old_commands(
+    make_peers, drop_scenario
+):
+    p, slow = _fast_peers(make_peers, drop_scenario)
+    assert p.reset(1).success
+    assert p.graph.spin_until(lambda: any(s.phase == LanderState.PHASE_ENDED for s in p.states), 60)
+    p.spin_for(0.2)
+    ages = slow.ages(p.applied)
+    # the controller is about 60 times slower than the clock's rate: every step still flew the
+    # command of the state just before it, because the clock waited for it
+    assert len(ages) >= 30 and set(ages) == {0}
+    assert not any(a.stale for a in p.applied)
+    status = p.late_status()[-1]
+    assert status.phase == LanderState.PHASE_ENDED and status.clock_deadline_misses == 0
+
+
+def test_free_running_fast_mode_flies_the_slow_controller_s_commands_late(
+    make_peers, drop_scenario
+):
+    p, slow = _fast_peers(make_peers, drop_scenario, fast_barrier=False)
+    assert p.reset(1).success
+    assert p.graph.spin_until(lambda: any(s.phase == LanderState.PHASE_ENDED for s in p.states), 60)
+    p.spin_for(0.2)
+    ages = slow.ages(p.applied)
+    stale = sum(a.stale for a in p.applied)
+    assert stale > 0 or max(ages) >= 5, f"ages {sorted(set(ages))}, {stale} stale ticks"
+
+
+def test_a_silent_controller_lets_the_clock_move_only_at_the_deadline_and_it_is_counted(
+    make_peers, drop_scenario
+):
+    p, slow = _fast_peers(make_peers, drop_scenario, barrier_deadline_s=0.25)
+    clock = collect(p.peer, Clock, topics.CLOCK.name)
+    assert p.reset(1).success
+    assert p.graph.spin_until(lambda: any(s.tick >= 3 for s in p.states), 20)
+    slow.silent = True
+    p.spin_for(0.3)  # whatever was in flight settles
+    n_clock, n_states = len(clock), len(p.states)
+    p.spin_for(1.4)
+    moved = len(clock) - n_clock
+    # at most one move per deadline (each step needs the /clock and the step after it)
+    assert 1 <= moved <= 1.4 / 0.25 + 1
+    slow.silent = False
+    assert p.graph.spin_until(lambda: any(s.phase == LanderState.PHASE_ENDED for s in p.states), 60)
+    p.spin_for(0.2)
+    status = p.late_status()[-1]
+    assert status.clock_deadline_misses >= moved
+    assert len(p.states) > n_states
