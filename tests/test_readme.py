@@ -8,6 +8,7 @@ neither group fails the test, so a new README command is either run or conscious
 
 from __future__ import annotations
 
+import importlib
 import re
 import subprocess
 from pathlib import Path
@@ -24,6 +25,8 @@ LONG_OR_LIVE = {
     ".venv/bin/python bringup/run_all.py --scenario": "flies three episodes in the graph",
     ".venv/bin/python bringup/run_all.py --mode fast --rate 2": "a live run for the Foxglove app",
     ".venv/bin/python bringup/campaign.py --preset": "the campaign of Table 2 (minutes)",
+    ".venv/bin/python bringup/campaign.py --gnc improved --preset": "a campaign (minutes)",
+    ".venv/bin/python tools/readme_table.py runs/campaign-...": "names a campaign folder",
     ".venv/bin/python bringup/campaign.py --compare runs/": "names campaign folders of the user's",
     ".venv/bin/python bringup/campaign.py --mode lockstep --latency from:runs/": (
         "a campaign (minutes) with the ages of a campaign folder of the user's"
@@ -79,3 +82,28 @@ def test_readme_runs_python_from_the_environment():
     assert not bare, bare
     inline = re.findall(r"`(python3? -m [^`]+)`", README.read_text())
     assert not inline, inline
+
+
+def _resolves(dotted: str) -> bool:
+    """Whether ``package.module.name...`` names a module or an attribute of one."""
+    parts = dotted.split(".")
+    for split in range(len(parts), 0, -1):
+        try:
+            target = importlib.import_module(".".join(parts[:split]))
+        except ImportError:
+            continue
+        for name in parts[split:]:
+            if not hasattr(target, name):
+                return False
+            target = getattr(target, name)
+        return True
+    return False
+
+
+@pytest.mark.lint
+def test_every_dotted_name_in_readme_exists():
+    # the equation index and the prose name modules, classes and functions: they must not drift
+    names = set(re.findall(r"`(lander_[a-z_]+(?:\.[A-Za-z_]\w*)+)`", README.read_text()))
+    assert len(names) > 20
+    missing = sorted(name for name in names if not _resolves(name))
+    assert not missing, f"README names code that does not exist: {missing}"

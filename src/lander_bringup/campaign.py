@@ -54,14 +54,16 @@ from lander_bringup.envelope import (
     DEFAULT_ENVELOPE,
     draw,
     load_envelope,
+    scenario_of,
     scenario_yaml,
 )
 from lander_bringup.jobs import DONE, ENGINES, Job, write_scenario
 from lander_bringup.run import add_timing_options, resolve_latency
 from lander_bringup.store import ResultStore
-from lander_control.config import AllocationMethod, ReferenceMode
+from lander_control.config import AllocationMethod, ControllerConfig, ReferenceMode
+from lander_control.gnc import DEFAULT_GNC, GncSelection, load_gnc
 from lander_core import files
-from lander_core.profile import DEFAULT_PROFILE
+from lander_core.profile import DEFAULT_PROFILE, load_profile
 from lander_core.scenario import TimeOfFlight, load_scenario
 from lander_core.types import RunMode
 from lander_core.validate import ConfigError
@@ -99,6 +101,10 @@ EXTRA = (
     "fuel_planned_kg",
     "touchdown_speed_m_s",
     "miss_distance_m",
+    "touchdown_vertical_speed_m_s",
+    "touchdown_horizontal_speed_m_s",
+    "touchdown_tilt_deg",
+    "max_tilt_in_flight_deg",
 )
 
 
@@ -163,6 +169,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="graph engine, fast mode: /clock runs free of the controller",
     )
     p.add_argument("--profile", default=None, help="vehicle profile for every input set")
+    p.add_argument(
+        "--gnc",
+        default=DEFAULT_GNC,
+        help="GNC of every job: paper, improved (config/gnc/) or a YAML file; --allocation and "
+        "--reference override its choices",
+    )
     p.add_argument("--allocation", default=None, choices=[m.value for m in AllocationMethod])
     p.add_argument("--reference", default=None, choices=[m.value for m in ReferenceMode])
     p.add_argument(
@@ -177,12 +189,6 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="graph engine: also start the standard-message bridge in every graph (left out by "
         "default: a campaign measures timing, and the bridge is one more process taking CPU)",
-    )
-    p.add_argument(
-        "--gnc",
-        default=None,
-        help="GNC of every job, passed to the engine unchanged (paper, improved); default: the "
-        "engine's (paper)",
     )
     p.add_argument("--engine", choices=ENGINES, default="graph", help="what flies a job")
     p.add_argument("--backend", choices=BACKENDS, default="local", help="where the jobs run")
@@ -297,6 +303,28 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
         "| fuel used / planned (kg) | touchdown speed (m/s) | miss (m) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    touchdown = [
+        "",
+        "Touchdown (mean over the input set's episodes):",
+        "",
+        "| input set | landed | speed (m/s) | vertical (m/s) | horizontal (m/s) | tilt (deg) "
+        "| largest tilt in flight (deg) | fuel used / planned |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ratio = (
+            r["fuel_used_kg"] / r["fuel_planned_kg"]
+            if math.isfinite(r["fuel_used_kg"]) and r["fuel_planned_kg"]
+            else math.nan
+        )
+        touchdown.append(
+            f"| {r['input_set']} | {r['landed']}/{r['episodes']} | "
+            f"{_cell(r['touchdown_speed_m_s'], '.3f')} | "
+            f"{_cell(r['touchdown_vertical_speed_m_s'], '.3f')} | "
+            f"{_cell(r['touchdown_horizontal_speed_m_s'], '.3f')} | "
+            f"{_cell(r['touchdown_tilt_deg'], '.2f')} | {_cell(r['max_tilt_in_flight_deg'], '.1f')}"
+            f" | {_cell(ratio, '.3f')} |"
+        )
     for r in rows:
         lines.append(
             f"| {r['input_set']} | {_cell(r['rmse_position_m_kdtree'], '.2f')} | "
@@ -306,6 +334,7 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
             f"{_cell(r['fuel_used_kg'], '.1f')} / {_cell(r['fuel_planned_kg'], '.1f')} | "
             f"{_cell(r['touchdown_speed_m_s'], '.3f')} | {_cell(r['miss_distance_m'], '.3f')} |"
         )
+    lines += touchdown
     lines += ["", "Scheduling (over all the set's steps from release to touchdown):", ""]
     lines += timing_table(rows)
     (out / "table2.md").write_text("\n".join(lines) + "\n")
@@ -385,10 +414,12 @@ def describe(args: dict, *, n_sets: int, wall_s: float | None = None) -> str:
             text += f" x{args['rate']:g}"
             clock = "free clock" if args.get("free_clock") else "clock waits for the controller"
             text += f" ({clock})"
+    words = args.get("gnc_words") or (
+        f"gnc {args.get('gnc') or DEFAULT_GNC}, allocation {args.get('allocation') or 'slsqp'}, "
+        f"reference {args.get('reference') or 'kdtree'}"
+    )
     text += (
-        f", profile {args.get('profile') or DEFAULT_PROFILE}, GNC {args.get('gnc') or 'paper'}, "
-        f"allocation {args.get('allocation') or 'slsqp'}, reference "
-        f"{args.get('reference') or 'kdtree'}, time of flight "
+        f", profile {args.get('profile') or DEFAULT_PROFILE}, {words}, time of flight "
         f"{args.get('tof_flown') or args.get('tof', TimeOfFlight.SCENARIO.value)}"
     )
     if args.get("latency"):
@@ -542,10 +573,15 @@ def plan_jobs(options: dict) -> list[Job]:
             raise ValueError(f"--sets names {unknown} not in preset {options['preset']}")
         names = wanted
     tof = options.get("tof", TimeOfFlight.SCENARIO.value)
-    flown = [load_scenario(name).with_time_of_flight(tof) for name in names]
+    flown = []
+    for name in names:  # what each input set's controller flies (the GNC may set its own t_f)
+        scenario = load_scenario(name).with_time_of_flight(tof)
+        gnc, config = _controller(options, scenario.profile_name(options["profile"]))
+        flown.append(gnc.apply(scenario, config, time_of_flight=tof))
     for name in names:  # a from: model names a recording per input set: each must be there
         resolve_latency(options["latency"], set_name=name)
     options["tof_flown"] = tof_label(flown)
+    options["gnc_words"] = _gnc_words(gnc, config)
     graph = options["engine"] == "graph"
     return [
         Job(
@@ -574,8 +610,11 @@ def _envelope_jobs(options: dict, common: dict) -> list[Job]:
         )
     if tof is TimeOfFlight.SEARCHED:  # written into every draw's file, which flies it again
         envelope = dataclasses.replace(envelope, base={**envelope.base, "time_of_flight_s": None})
-    fixed = envelope.base.get("time_of_flight_s")
+    first = scenario_of(envelope, draw(envelope, options["seed"], 0))
+    gnc, config = _controller(options, first.profile_name(options["profile"]))
+    fixed = gnc.apply(first, config, time_of_flight=tof).time_of_flight_s  # the GNC may set it
     options["tof_flown"] = "searched" if fixed is None else f"{float(fixed):g} s"
+    options["gnc_words"] = _gnc_words(gnc, config)
     if options["latency"]:
         resolve_latency(options["latency"], set_name=envelope.name)
     jobs = []
@@ -585,7 +624,9 @@ def _envelope_jobs(options: dict, common: dict) -> list[Job]:
             Job(
                 id=d.name,
                 scenario=f"{d.name}.yaml",
-                scenario_text=scenario_yaml(envelope, d, latency=options["latency"]),
+                scenario_text=scenario_yaml(
+                    envelope, d, latency=options["latency"], gnc=options["gnc"]
+                ),
                 episodes=1,
                 latency=d.latency or options["latency"],
                 latency_seed=d.latency_seed,
@@ -595,6 +636,26 @@ def _envelope_jobs(options: dict, common: dict) -> list[Job]:
             )
         )
     return jobs
+
+
+def _controller(options: dict, profile: str) -> tuple[GncSelection, ControllerConfig]:
+    """The campaign's GNC and the controller it flies with a profile (by name): the GNC's
+    choices with ``--allocation`` and ``--reference`` over them."""
+    gnc = load_gnc(options["gnc"] or DEFAULT_GNC)
+    overrides = {
+        key: options[option]
+        for key, option in (("allocation_method", "allocation"), ("reference_mode", "reference"))
+        if options[option]
+    }
+    return gnc, gnc.controller_config(load_profile(profile).name, overrides)
+
+
+def _gnc_words(gnc: GncSelection, config: ControllerConfig) -> str:
+    """``gnc NAME, allocation A, reference R, attitude T``: what the controller flies."""
+    return (
+        f"gnc {gnc.name}, allocation {config.allocation_method.value}, reference "
+        f"{config.reference_mode.value}, attitude {config.attitude_reference.value}"
+    )
 
 
 def _cores() -> int:

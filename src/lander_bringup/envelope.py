@@ -252,14 +252,18 @@ def scenario_of(envelope: Envelope, d: Draw) -> Scenario:
     return scenario_from_dict(d.scenario_mapping(envelope.base), source=f"{d.name}.yaml")
 
 
-def scenario_yaml(envelope: Envelope, d: Draw, *, latency: str | None = None) -> str:
+def scenario_yaml(
+    envelope: Envelope, d: Draw, *, latency: str | None = None, gnc: str | None = None
+) -> str:
     """The scenario file of a draw: ``run_all.py --scenario FILE`` flies it again (with the
-    ``--latency`` the header names: the draw's own model, else ``latency``)."""
+    ``--gnc`` of its commands and the ``--latency`` the header names: the draw's own model, else
+    ``latency``)."""
     scenario_of(envelope, d)  # a draw that does not parse is a bug here, not a finding
+    choice = f" --gnc {gnc}" if gnc else ""
     header = (
         f"# Draw {d.index} of seed {d.seed} from envelope {envelope.name!r}. Fly it again:\n"
-        f"#   python bringup/run_all.py --scenario {d.name}.yaml --mode lockstep\n"
-        f"#   python -m lander_bringup.offline --scenario {d.name}.yaml\n"
+        f"#   python bringup/run_all.py --scenario {d.name}.yaml --mode lockstep{choice}\n"
+        f"#   python -m lander_bringup.offline --scenario {d.name}.yaml{choice}\n"
     )
     model = d.latency or latency
     if model:

@@ -69,7 +69,7 @@ def classify(result: dict[str, Any]) -> tuple[str, dict[str, Any]]:
 
 
 def draw_rows(jobs, results: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
-    """One flat row per draw: what was drawn, its class and its figures."""
+    """One flat row per draw: what was drawn, the GNC that flew it, its class and its figures."""
     rows = []
     for job in jobs:
         result = results.get(job.id, {"status": "missing", "reason": "no result"})
@@ -84,6 +84,7 @@ def draw_rows(jobs, results: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         rows.append({
             "draw": job.id,
             "index": d["index"],
+            "gnc": job.gnc,
             "class": cls,
             "x_m": d["release_pos_m"][0],
             "y_m": d["release_pos_m"][1],
@@ -102,6 +103,9 @@ def draw_rows(jobs, results: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
             "reason": ep.get("reason") if ep else result.get("reason", ""),
             "guidance_reason": ep.get("guidance_reason", ""),
             "touchdown_speed_m_s": ep.get("touchdown_speed_m_s"),
+            "touchdown_vertical_speed_m_s": ep.get("touchdown_vertical_speed_m_s"),
+            "touchdown_horizontal_speed_m_s": ep.get("touchdown_horizontal_speed_m_s"),
+            "touchdown_tilt_deg": ep.get("touchdown_tilt_deg"),
             "miss_distance_m": ep.get("miss_distance_m"),
             "fuel_used_kg": fuel_used,
             "fuel_planned_kg": fuel_planned,

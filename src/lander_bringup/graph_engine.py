@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from lander_bringup.jobs import BUILTIN_GNC, EngineError, Job
+from lander_bringup.jobs import Job
 from lander_msgs_py import rosenv
 
 #: Wait for a job's recorder to finish its file after SIGTERM, s (then it is stopped by SIGINT).
@@ -90,7 +90,8 @@ class GraphEngine:
         self._orchestrator(run.connection_links(args))
         key = (
             job.mode, float(job.rate), profile_name, job.allocation, job.reference, job.gnc,
-            job.tof, job.free_clock, job.bridge, problem_key(scenario.guidance_problem(profile)),
+            job.tof, job.free_clock, job.bridge,
+            problem_key(args.flown_scenario.guidance_problem(profile)),  # the GNC's options on
             json.dumps({k: v for k, v in commands.items() if k != "recorder"}, default=str)
             if job.latency else "",
         )  # fmt: skip
@@ -193,19 +194,13 @@ class GraphEngine:
             "--episodes", str(job.episodes), "--domain-id", str(self.domain_id), "--quiet",
             "--tof", job.tof, "--latency-seed", str(job.latency_seed),
         ]  # fmt: skip
-        for flag in ("profile", "allocation", "reference", "latency"):
+        for flag in ("profile", "gnc", "allocation", "reference", "latency"):
             if getattr(job, flag):
                 argv += [f"--{flag}", getattr(job, flag)]
         if job.free_clock:
             argv.append("--free-clock")
         if not job.bridge:
             argv.append("--no-bridge")
-        options = parser._option_string_actions  # the options this build's run_all.py takes
-        if job.gnc is not None:
-            if "--gnc" in options:
-                argv += ["--gnc", job.gnc]
-            elif job.gnc != BUILTIN_GNC:
-                raise EngineError(f"run_all.py has no --gnc option; only {BUILTIN_GNC!r} exists")
         return parser.parse_args(argv)
 
     def _timeout(self, scenario, args) -> float:

@@ -1,15 +1,16 @@
 """Campaign jobs: what one job flies, and the worker side that flies it on an engine.
 
 A :class:`Job` is one scenario flown ``episodes`` times by one engine, with the options of
-``run_all.py`` (mode, profile, allocation, reference, time of flight, injected command age and its
-seed, the fast-mode clock, the bridge, and the pass-through ``gnc``). :func:`run_job` runs in a
-worker process (a local worker or a Ray actor) and keeps the engine it built for the next job of
-that process:
+``run_all.py`` (mode, profile, GNC, allocation, reference, time of flight, injected command age
+and its seed, the fast-mode clock, the bridge). :func:`run_job` runs in a worker process (a local
+worker or a Ray actor) and keeps the engine it built for the next job of that process:
 
 - ``offline``: :mod:`lander_bringup.offline`'s in-process episode (deterministic, the order of
   ``lockstep`` mode), with one :class:`~lander_guidance.search.GuidancePlanner` kept for all the
-  worker's episodes, as the guidance node keeps one for all of a graph's; each episode analysed
-  as a recording would be (the figures of ``run_all.py``'s summary);
+  worker's episodes, as the guidance node keeps one for all of a graph's; the GNC applied as the
+  offline runner applies it (:class:`~lander_control.gnc.GncSelection`: its controller
+  parameters, then ``allocation`` / ``reference``, and its guidance options on the scenario);
+  each episode analysed as a recording would be (the figures of ``run_all.py``'s summary);
 - ``graph``: the node graph of ``run_all.py`` (:mod:`lander_bringup.graph_engine`), started once
   and reused while the jobs need the same controller problem and options.
 
@@ -19,7 +20,6 @@ written under the job's output folder, at the relative paths the result lists in
 
 from __future__ import annotations
 
-import inspect
 import os
 import socket
 import time
@@ -28,19 +28,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lander_control.gnc import DEFAULT_GNC
 from lander_core.scenario import TimeOfFlight
 
 #: The engines a job can run on.
 ENGINES = ("graph", "offline")
-#: The GNC that exists in every build; other names need an engine that takes ``gnc``.
-BUILTIN_GNC = "paper"
 
 #: Job result statuses: flown (whatever the episodes' outcomes), failed to fly, worker lost.
 DONE, ERROR, LOST = "done", "error", "lost"
-
-
-class EngineError(RuntimeError):
-    """A job asks for something its engine cannot do (named in the message)."""
 
 
 @dataclass(frozen=True)
@@ -54,7 +49,7 @@ class Job:
     profile: str | None = None
     allocation: str | None = None
     reference: str | None = None
-    gnc: str | None = None  # passed through to the engine when given
+    gnc: str = DEFAULT_GNC  # lander_control.gnc: a config/gnc name or a YAML file
     tof: str = TimeOfFlight.SCENARIO.value  # --tof: the guidance's time of flight
     latency: str | None = None  # --latency model (lander_core.latency), or None
     latency_seed: int = 0  # --latency-seed: the injected ages' seed (with the episode number)
@@ -160,7 +155,7 @@ class OfflineEngine:
     def run(self, job: Job, out_dir: Path) -> dict[str, Any]:
         from lander_bringup import offline
         from lander_bringup.run import resolve_latency
-        from lander_control.config import ControllerConfig, load_control_config
+        from lander_control.gnc import load_gnc
         from lander_core.profile import load_profile
         from lander_core.scenario import load_scenario
 
@@ -168,7 +163,7 @@ class OfflineEngine:
         name = scenario.profile_name(job.profile)
         if name not in self._profiles:
             self._profiles[name] = load_profile(name)
-        config = load_control_config("control")
+        gnc = load_gnc(job.gnc or DEFAULT_GNC)  # a plan written before GNCs were chosen: None
         overrides = {
             key: value
             for key, value in (
@@ -177,10 +172,9 @@ class OfflineEngine:
             )
             if value
         }
-        if overrides:
-            config = ControllerConfig.from_mapping({**config.to_mapping(), **overrides})
+        config = gnc.controller_config(self._profiles[name].name, overrides)
+        scenario = gnc.apply(scenario, config, time_of_flight=job.tof)
         latency = resolve_latency(job.latency, set_name=scenario.name)
-        extra = gnc_pass_through(offline.fly, job, "the offline engine (offline.fly)")
         rows = []
         for number in range(1, job.episodes + 1):
             episode = offline.fly(
@@ -192,27 +186,12 @@ class OfflineEngine:
                 latency_seed=job.latency_seed,
                 episode=number,
                 analyse=True,
-                **extra,
             )
             # the analysis figures first (those of a recording), the verdict and plan over them
             figures = episode.report.to_dict(json_safe=True) if episode.report is not None else {}
-            rows.append({**figures, **episode.summary(), "episode": number, "mcap": ""})
+            row = {**figures, "gnc": gnc.name, **episode.summary(), "episode": number, "mcap": ""}
+            rows.append(row)
         return {"episodes": rows, "profile": name, "files": []}
 
     def close(self) -> None:
         self._planner = None
-
-
-def gnc_pass_through(function, job: Job, what: str) -> dict[str, Any]:
-    """The ``gnc`` keyword of ``function``, when the job sets one.
-
-    A ``gnc`` of :data:`BUILTIN_GNC` is what runs when the engine has no choice of GNC; any
-    other choice on an engine without the keyword is an error naming it.
-    """
-    if job.gnc is None:
-        return {}
-    if "gnc" in inspect.signature(function).parameters:
-        return {"gnc": job.gnc}
-    if job.gnc != BUILTIN_GNC:
-        raise EngineError(f"{what} has no gnc option; only {BUILTIN_GNC!r} exists here")
-    return {}

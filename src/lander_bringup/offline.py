@@ -31,6 +31,7 @@ from lander_bringup.summary import print_summary
 from lander_control.config import ControllerConfig, load_control_config
 from lander_control.controller import LanderController
 from lander_control.delay import DelayCompensator
+from lander_control.gnc import DEFAULT_GNC, load_gnc
 from lander_core.latency import DelayLine, LatencyModel
 from lander_core.profile import DEFAULT_PROFILE, VehicleProfile, load_profile
 from lander_core.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
@@ -76,9 +77,11 @@ class OfflineEpisode:
         the analysis of a recording, computed from this episode's own series; needs
         ``fly(analyse=True)``)."""
         row = self.report.to_dict(json_safe=True)
-        row.update(
-            {k: v for k, v in self.summary().items() if k in ("outcome", "reason", "landed")}
-        )
+        verdict = (
+            "outcome", "reason", "landed", "touchdown_speed_m_s", "touchdown_vertical_speed_m_s",
+            "touchdown_horizontal_speed_m_s", "touchdown_tilt_deg", "max_tilt_in_flight_deg",
+        )  # fmt: skip
+        row.update({k: v for k, v in self.summary().items() if k in verdict})
         row.update(mcap="", wall_time_s=self.wall_time_s)
         return row
 
@@ -98,9 +101,14 @@ class OfflineEpisode:
                 landed=r.landed,
                 t_s=r.t_s,
                 touchdown_speed_m_s=r.touchdown_speed_m_s,
+                touchdown_vertical_speed_m_s=r.touchdown_vertical_speed_m_s,
+                touchdown_horizontal_speed_m_s=r.touchdown_horizontal_speed_m_s,
+                touchdown_tilt_deg=r.touchdown_tilt_deg,
                 miss_distance_m=r.miss_3d_m,
                 fuel_used_kg=r.propellant_used_kg,
+                fuel_used_over_planned=r.propellant_used_kg / g.fuel_kg if g.ok else math.nan,
                 max_tilt_deg=r.max_tilt_deg,
+                max_tilt_in_flight_deg=r.max_tilt_in_flight_deg,
             )
         if self.residual_q_n:
             out["residual_q_mean_n"] = float(sum(self.residual_q_n) / len(self.residual_q_n))
@@ -296,6 +304,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"vehicle profile (default: the scenario's, else {DEFAULT_PROFILE})",
     )
+    p.add_argument(
+        "--gnc",
+        default=DEFAULT_GNC,
+        help="GNC selection, a name in config/gnc/ (paper, improved) or a YAML file",
+    )
     p.add_argument("--control", default="control", help="controller parameter file or name")
     p.add_argument(
         "-p",
@@ -322,23 +335,22 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
         scenario = load_scenario(args.scenario).with_time_of_flight(args.tof)
         profile = load_profile(scenario.profile_name(args.profile))
-        config = load_control_config(args.control)
-        if args.param:
-            values = config.to_mapping()
-            for item in args.param:
-                name, _, value = item.partition("=")
-                values[name] = yaml.safe_load(value)
-            config = ControllerConfig.from_mapping(values)
+        gnc = load_gnc(args.gnc)
+        overrides = {}
+        for item in args.param:
+            name, _, value = item.partition("=")
+            overrides[name] = yaml.safe_load(value)
+        base = load_control_config(args.control).to_mapping()
+        config = gnc.controller_config(profile.name, overrides, base=base)
+        scenario = gnc.apply(scenario, config, time_of_flight=args.tof)
         latency = resolve_latency(args.latency, set_name=scenario.name)
     except (ConfigError, ValueError) as exc:
         print(f"offline: {exc}", file=sys.stderr)
         return 2
-    analyse = not args.json or args.episodes > 1 or latency is not None
-    analyse = analyse or config.delay_compensation
     if not args.json:
         print(
             f"offline: scenario {scenario.name}, profile {scenario.profile_name(args.profile)}, "
-            f"{args.episodes} episode(s) in lockstep order"
+            f"gnc {gnc.name}, {args.episodes} episode(s) in lockstep order"
             + (f", injected command age {latency.spec}" if latency is not None else "")
             + ", no ROS",
             flush=True,
@@ -354,10 +366,10 @@ def main(argv: list[str] | None = None) -> int:
             latency=latency,
             latency_seed=args.latency_seed,
             episode=number,
-            analyse=analyse,
+            analyse=True,
         )
         flights.append(flown)
-        summaries.append({"episode": number, **flown.summary()})
+        summaries.append({"episode": number, "gnc": gnc.name, **flown.summary()})
     if args.json:
         print(json.dumps(summaries[0] if len(summaries) == 1 else summaries, indent=2))
     elif any(f.result is None for f in flights):

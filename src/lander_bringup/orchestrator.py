@@ -44,6 +44,10 @@ class EpisodeEnd:
     wall_time_s: float
     oversize_commands: int = 0
     clock_deadline_misses: int = 0  # fast mode: clock moves forced by the wall-clock deadline
+    touchdown_vertical_speed_m_s: float = math.nan
+    touchdown_horizontal_speed_m_s: float = math.nan
+    touchdown_tilt_deg: float = math.nan
+    max_tilt_in_flight_deg: float = math.nan
 
     @property
     def landed(self) -> bool:
@@ -147,6 +151,10 @@ class Orchestrator(Node):
                     wall_time_s=time.monotonic() - start,
                     oversize_commands=status.oversize_commands,
                     clock_deadline_misses=status.clock_deadline_misses,
+                    touchdown_vertical_speed_m_s=status.touchdown_vertical_speed_m_s,
+                    touchdown_horizontal_speed_m_s=status.touchdown_horizontal_speed_m_s,
+                    touchdown_tilt_deg=status.touchdown_tilt_deg,
+                    max_tilt_in_flight_deg=status.max_tilt_in_flight_deg,
                 )
             if time.monotonic() - start > timeout_s:
                 self._end_progress()

@@ -19,6 +19,7 @@ from pathlib import Path
 from lander_bringup.cli import HelpFormatter, description
 from lander_bringup.summary import episode_summaries, print_summary, write_summary_json
 from lander_control.config import AllocationMethod, ReferenceMode
+from lander_control.gnc import load_gnc
 from lander_core import files
 from lander_core.latency import FROM, LatencyModel, parse_latency
 from lander_core.profile import DEFAULT_PROFILE, load_profile
@@ -142,16 +143,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="controller loop rate (default: config/nodes/control.yaml)",
     )
     p.add_argument(
+        "--gnc",
+        default=common["gnc"],
+        help="GNC selection: paper, improved (config/gnc/) or a YAML file; --allocation and "
+        "--reference override its choices",
+    )
+    p.add_argument(
         "--allocation",
         default=None,
         choices=[m.value for m in AllocationMethod],
-        help="thrust allocation (default: the paper's slsqp)",
+        help="thrust allocation (default: the GNC's; the paper's is slsqp)",
     )
     p.add_argument(
         "--reference",
         default=None,
         choices=[m.value for m in ReferenceMode],
-        help="reference point on the path (default: the paper's kdtree)",
+        help="reference point on the path (default: the GNC's; the paper's is kdtree)",
     )
     p.add_argument(
         "--record",
@@ -233,6 +240,10 @@ def check_args(args) -> tuple:
     profile_name = scenario.profile_name(args.profile)
     profile = load_profile(profile_name)
     args.latency_model = resolve_latency(args.latency, set_name=scenario.name)
+    gnc = load_gnc(args.gnc)
+    config = gnc.controller_config(profile.name)  # a bad GNC file fails here, by name
+    # what the controller will ask the guidance for (the GNC may fly its own time of flight)
+    args.flown_scenario = gnc.apply(scenario, config, time_of_flight=args.tof)
     return scenario, profile_name, profile
 
 
@@ -253,7 +264,7 @@ def node_commands(
         f"time_of_flight:={args.tof}",
         *token,
     ]
-    control = [*common, *sim_time]
+    control = [*common, "-p", f"gnc:={args.gnc}", *sim_time]
     if args.controller_rate is not None:
         control += ["-p", f"rate_hz:={float(args.controller_rate)}"]
     if args.allocation:
@@ -323,10 +334,11 @@ def main(argv: list[str] | None = None) -> int:
         }
     )
     print(
-        f"run_all: scenario {scenario.name}, profile {profile_name}, mode {args.mode}"
+        f"run_all: scenario {scenario.name}, profile {profile_name}, gnc {args.gnc}, "
+        f"mode {args.mode}"
         + (f" x{args.rate:g}" if args.mode == "fast" else "")
         + (" (free clock)" if args.mode == "fast" and args.free_clock else "")
-        + f", time of flight {tof_label(scenario)}"
+        + f", time of flight {tof_label(args.flown_scenario)}"
         + (f", injected command age {args.latency_model.spec}" if args.latency_model else "")
         + f", {args.episodes} episode(s), ROS_DOMAIN_ID={domain_id}"
         + (", network open" if args.network else ", loopback only"),
@@ -382,6 +394,7 @@ def main(argv: list[str] | None = None) -> int:
             mode=args.mode,
             time_factor=args.rate if args.mode == "fast" else 1.0,
             wall_time_s=wall,
-            settings=run_settings(args, scenario),
+            gnc=args.gnc,
+            settings=run_settings(args, args.flown_scenario),
         )
     return EXIT_LANDED if rows and all(r["landed"] for r in rows) else EXIT_FAILED

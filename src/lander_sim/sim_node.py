@@ -48,7 +48,13 @@ from lander_core.scenario import load_scenario
 from lander_core.types import FlightPhase, RunMode
 from lander_core.validate import ConfigError, shown
 from lander_msgs_py import rosenv, topics
-from lander_msgs_py.convert import applied_to_msg, state_to_msg, status_to_msg, time_msg
+from lander_msgs_py.convert import (
+    applied_to_msg,
+    result_status_fields,
+    state_to_msg,
+    status_to_msg,
+    time_msg,
+)
 from lander_msgs_py.node_main import run_node
 from lander_msgs_py.params import COMMON_FILE, declare_from_file, run_choice
 from lander_sim.config import PARAMETER_FILE, SimNodeConfig
@@ -385,6 +391,7 @@ class SimNode(Node):
             stale_commands=self._stale,
             rejected_commands=self._rejected,
             oversize_commands=self._oversize,
+            **result_status_fields(r),
         )
         msg.clock_deadline_misses = self._fast.misses if self._fast is not None else 0
         msg.header.stamp = self._stamp()

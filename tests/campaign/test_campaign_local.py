@@ -4,6 +4,7 @@ again, a killed worker loses only its job, and the Table 2 preset still runs."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import signal
@@ -64,6 +65,38 @@ def test_each_draw_flies_again_from_its_file_as_the_offline_runner_flies_it(refe
     assert sum(plan["summary"]["counts"].values()) == 4
     for name in ("envelope.md", "envelope.csv", "envelope_map.png", "envelope_histograms.png"):
         assert (folder / name).is_file(), name
+
+
+def test_the_improved_gnc_flies_each_draw_as_the_offline_runner_flies_it(reference, child_env,
+                                                                         tmp_path):  # fmt: skip
+    _, paper = reference
+    folder = tmp_path / "improved"
+    done = run_campaign(child_env, *ENVELOPE, "--episodes", "2", "--gnc", "improved",
+                        "--out", str(folder))  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    header = (folder / "envelope.md").read_text().splitlines()[0]
+    assert "gnc improved, allocation miqp, reference time, attitude thrust" in header, header
+    found = results(folder)
+    assert sorted(found) == sorted(paper)[:2]  # the same draws as the paper's GNC flew
+    for name, result in found.items():
+        path = folder / "scenarios" / f"{name}.yaml"
+        assert f"--scenario {name}.yaml --mode lockstep --gnc improved" in path.read_text()
+        again = subprocess.run(
+            [sys.executable, "-m", "lander_bringup.offline", "--scenario", str(path),
+             "--gnc", "improved", "--json"],
+            env=child_env, capture_output=True, text=True, timeout=300, cwd=ROOT,
+        )  # fmt: skip
+        alone = json.loads(again.stdout)
+        alone.pop("wall_time_s")
+        (episode,) = result["episodes"]
+        assert alone["gnc"] == "improved"
+        assert {k: episode[k] for k in alone} == alone
+        # another controller and plan flew the same draw: its own time of flight and propellant
+        (by_paper,) = paper[name]["episodes"]
+        assert by_paper["gnc"] == "paper"
+        assert episode["fuel_used_kg"] != by_paper["fuel_used_kg"]
+    with (folder / "envelope.csv").open() as stream:
+        assert {row["gnc"] for row in csv.DictReader(stream)} == {"improved"}
 
 
 def test_an_interrupted_campaign_resumes_without_flying_a_finished_job(reference, child_env,

@@ -1,33 +1,15 @@
-"""Jobs and the result store: the pass-through GNC option, a failing job as a result, the dispatch
-rule with a worker that dies, the store's pending jobs."""
+"""Jobs and the result store: a failing job as a result, the dispatch rule with a worker that
+dies, the store's pending jobs."""
 
 from __future__ import annotations
 
 import pytest
 
 from lander_bringup.backends import dispatch
-from lander_bringup.jobs import DONE, ERROR, LOST, EngineError, Job, gnc_pass_through, run_job
+from lander_bringup.jobs import DONE, ERROR, LOST, Job, run_job
 from lander_bringup.store import ResultStore
 
 pytestmark = pytest.mark.pure
-
-
-def _without(scenario, profile, *, control=None):
-    return None
-
-
-def _with(scenario, profile, *, gnc="paper"):
-    return None
-
-
-def test_gnc_passes_through_only_where_the_engine_takes_it():
-    assert gnc_pass_through(_without, Job(id="a", scenario="table2-1"), "x") == {}
-    assert gnc_pass_through(_without, Job(id="a", scenario="s", gnc="paper"), "x") == {}
-    with pytest.raises(EngineError, match="x has no gnc option"):
-        gnc_pass_through(_without, Job(id="a", scenario="s", gnc="improved"), "x")
-    assert gnc_pass_through(_with, Job(id="a", scenario="s", gnc="improved"), "x") == {
-        "gnc": "improved"
-    }
 
 
 def test_a_job_that_cannot_fly_is_an_error_result(tmp_path):
@@ -36,6 +18,9 @@ def test_a_job_that_cannot_fly_is_an_error_result(tmp_path):
     assert result["episodes"] == []
     result = run_job(Job(id="bad", scenario="table2-1", engine="rocket"), tmp_path)
     assert result["status"] == ERROR and "engine must be one of" in result["reason"]
+    result = run_job(Job(id="bad", scenario="table2-1", gnc="no-such-gnc"), tmp_path)
+    assert result["status"] == ERROR and "no-such-gnc" in result["reason"]
+    assert result["episodes"] == []
 
 
 class FakePool:
