@@ -27,12 +27,12 @@ def draw(campaign_dir: Path, docs: Path, input_set: str, episode: int) -> list[P
     from lander_analysis.episode import analyse_episode
     from lander_analysis.figures import episode_figure
     from lander_analysis.recording import read_recording
-    from lander_bringup.campaign import summary_figure
+    from lander_bringup.campaign import experiment_of, summary_figure
     from lander_core.profile import DEFAULT_PROFILE
 
     summary = json.loads((campaign_dir / "campaign.json").read_text())
     header = (campaign_dir / "table2.md").read_text().splitlines()[0]
-    args = summary["args"]
+    args = experiment_of(summary)
     docs.mkdir(parents=True, exist_ok=True)
     table = docs / f"table2-{args['mode']}-{args.get('profile') or DEFAULT_PROFILE}.png"
     summary_figure(summary["rows"], table, header)

@@ -1,53 +1,80 @@
-"""``python bringup/campaign.py --preset table2``: the paper's campaign, 6 input sets x N episodes.
+"""``python bringup/campaign.py``: campaigns of many episodes, on this machine or a Ray cluster.
 
-Each input set runs as one ``run_all.py`` job (its nodes reused across the set's episodes) on a
-domain of its own; ``--jobs`` runs several at once. The result folder holds one recording per
-input set, the per-episode figures, ``table2.md`` / ``table2.csv`` laid out like the paper's
-Table 2 with the paper's numbers beside ours and the scheduling each set got (command age,
-deadline misses, rate), a summary figure and ``campaign.json``.
+Presets:
 
-The input sets fly the paper's times of flight (13 s and 14 s, their ``paper.t_f_guidance_s``);
-``--tof searched`` flies the fuel-optimal one the guidance finds instead. ``--latency`` injects a
-command age in lockstep or fast mode (``from:DIR``: each set the ages of its own recording in the
-campaign folder DIR, e.g. a realtime campaign).
+- ``table2``: the paper's campaign, 6 input sets x ``--episodes`` episodes; each input set is
+  one job (its episodes flown by one graph or one worker). The result folder holds one recording
+  per input set (graph engine), the per-episode figures, ``table2.md`` / ``table2.csv`` laid out
+  like the paper's Table 2 with the paper's numbers beside ours and the scheduling each set got
+  (command age, deadline misses, rate), a summary figure and ``campaign.json``. The input sets
+  fly the paper's times of flight (13 s and 14 s, their ``paper.t_f_guidance_s``); ``--tof
+  searched`` flies the fuel-optimal one the guidance finds instead;
+- ``envelope``: ``--episodes`` scenarios drawn from an envelope file (``--envelope``, default
+  ``config/envelopes/envelope.yaml``) with ``--seed``; each draw is a job, its scenario file in
+  ``scenarios/`` flies again with ``run_all.py --scenario FILE``. The report
+  (:mod:`lander_bringup.envelope_report`): ``envelope.md``, ``envelope.csv``, the map of release
+  points and the histograms.
+
+Engines (``--engine``): ``graph``, ``run_all.py``'s node graph (``--mode``), or ``offline``,
+:mod:`lander_bringup.offline`'s in-process episode (lockstep order). Backends (``--backend``):
+``local`` worker processes (``--jobs``), or ``ray``: actors on the Ray cluster at
+``--address`` (:mod:`lander_bringup.backends`). Every finished job leaves its result file in the
+folder at once, so ``--resume DIR`` finishes an interrupted campaign without flying a finished
+job again (:mod:`lander_bringup.store`). ``--latency`` injects a command age (graph: lockstep or
+fast mode; ``from:DIR``: each input set the ages of its own recording in the campaign folder
+DIR, e.g. a realtime campaign).
 
     python bringup/campaign.py --compare RUN_DIR_A RUN_DIR_B [...]
 
-sets campaigns side by side (landed, RMSE, command age), the realtime one as the reference
-column, and writes ``compare.md`` into the first folder.
+sets Table 2 campaigns side by side (landed, RMSE, command age), the realtime one as the
+reference column, and writes ``compare.md`` into the first folder.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
-import re
+import os
 import subprocess
 import sys
 import textwrap
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime
 from pathlib import Path
 
 from lander_analysis.timing import figures_of_histogram, merge_histograms
+from lander_bringup import envelope_report
+from lander_bringup.backends import BACKENDS, dispatch, make_pool
 from lander_bringup.cli import HelpFormatter, campaign_failures, description
+from lander_bringup.envelope import (
+    DEFAULT_ENVELOPE,
+    draw,
+    load_envelope,
+    scenario_of,
+    scenario_yaml,
+)
+from lander_bringup.jobs import DONE, ENGINES, Job, write_scenario
 from lander_bringup.run import add_timing_options, resolve_latency
-from lander_control.config import AllocationMethod, ReferenceMode
-from lander_control.gnc import DEFAULT_GNC, load_gnc
+from lander_bringup.store import ResultStore
+from lander_control.config import AllocationMethod, ControllerConfig, ReferenceMode
+from lander_control.gnc import DEFAULT_GNC, GncSelection, load_gnc
 from lander_core import files
 from lander_core.profile import DEFAULT_PROFILE, load_profile
-from lander_core.scenario import load_scenario
+from lander_core.scenario import TimeOfFlight, load_scenario
 from lander_core.types import RunMode
 from lander_core.validate import ConfigError
-from lander_msgs_py import rosenv
 
 ROOT = Path(__file__).resolve().parents[2]
-PRESETS = {"table2": [f"table2-{i}" for i in range(1, 7)]}
-
+TABLE2_SETS = [f"table2-{i}" for i in range(1, 7)]
+#: The presets and the input sets of each (an envelope draws its own).
+PRESETS = {"table2": TABLE2_SETS, "envelope": []}
+#: What ``--resume`` takes from the command line; everything else comes from the folder's plan.
+EXECUTION_OPTIONS = ("backend", "address", "jobs", "cpus_per_worker", "retries", "no_figures")
+EXIT_OK, EXIT_FAILED, EXIT_SETUP, EXIT_INTERRUPTED = 0, 1, 2, 130
 #: (column title, our key, the paper's key, format) of the table, in the paper's order.
 COLUMNS = (
     ("t_f guidance (s)", "t_f_guidance_s", "t_f_guidance_s", ".2f"),
@@ -79,6 +106,8 @@ EXTRA = (
     "touchdown_tilt_deg",
     "max_tilt_in_flight_deg",
 )
+
+
 #: Scheduling figures summed over a set's episodes (means: ``TIMING_MEANS``).
 TIMING_SUMS = ("deadline_misses", "clock_deadline_misses", "stale_ticks")
 TIMING_MEANS = ("effective_rate", "sim_lateness_s")
@@ -104,26 +133,47 @@ def build_parser() -> argparse.ArgumentParser:
         type=Path,
         metavar="RUN_DIR",
         default=None,
-        help="set finished campaigns side by side (the realtime one as the reference) instead "
-        "of running one",
+        help="set finished Table 2 campaigns side by side (the realtime one as the reference) "
+        "instead of running one",
     )
     p.add_argument("--preset", choices=sorted(PRESETS), default="table2")
-    p.add_argument("--episodes", type=int, default=20, help="episodes per input set")
-    p.add_argument("--mode", choices=RunMode.names(), default=RunMode.FAST.value)
+    p.add_argument(
+        "--episodes",
+        type=int,
+        default=20,
+        help="table2: episodes per input set; envelope: scenarios drawn",
+    )
+    p.add_argument(
+        "--mode",
+        choices=RunMode.names(),
+        default=None,
+        help="graph engine's mode (default fast); the offline engine flies in lockstep order",
+    )
     p.add_argument(
         "--rate",
         type=float,
         default=files.node_parameters("sim")["time_factor"],
         help="time factor of --mode fast",
     )
-    p.add_argument("--jobs", type=int, default=1, help="input sets run at once")
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="workers, each flying one job at a time (local: 1; ray: the cluster's CPUs "
+        "divided by --cpus-per-worker)",
+    )
     add_timing_options(p)
     p.add_argument(
-        "--free-clock", action="store_true", help="fast mode: /clock runs free of the controller"
+        "--free-clock",
+        action="store_true",
+        help="graph engine, fast mode: /clock runs free of the controller",
     )
     p.add_argument("--profile", default=None, help="vehicle profile for every input set")
     p.add_argument(
-        "--gnc", default=DEFAULT_GNC, help="GNC selection: paper, improved or a YAML file"
+        "--gnc",
+        default=DEFAULT_GNC,
+        help="GNC of every job: paper, improved (config/gnc/) or a YAML file; --allocation and "
+        "--reference override its choices",
     )
     p.add_argument("--allocation", default=None, choices=[m.value for m in AllocationMethod])
     p.add_argument("--reference", default=None, choices=[m.value for m in ReferenceMode])
@@ -137,17 +187,40 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--bridge",
         action="store_true",
-        help="also start the standard-message bridge in every set's run (left out by default: "
-        "a campaign measures timing, and the bridge is one more process taking CPU)",
+        help="graph engine: also start the standard-message bridge in every graph (left out by "
+        "default: a campaign measures timing, and the bridge is one more process taking CPU)",
+    )
+    p.add_argument("--engine", choices=ENGINES, default="graph", help="what flies a job")
+    p.add_argument("--backend", choices=BACKENDS, default="local", help="where the jobs run")
+    p.add_argument("--address", default=None, help="--backend ray: the cluster's HOST:PORT")
+    p.add_argument(
+        "--cpus-per-worker", type=float, default=1.0, help="--backend ray: CPUs each worker holds"
+    )
+    p.add_argument(
+        "--retries", type=int, default=2, help="times a job lost with its worker is flown again"
+    )
+    p.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="finish the campaign of this result folder (its plan; only the options of where "
+        "and how many workers are taken from the command line)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="envelope: seed of the draws")
+    p.add_argument(
+        "--envelope",
+        default=DEFAULT_ENVELOPE,
+        help="envelope: the distribution (a config/envelopes name or a YAML file)",
     )
     return p
 
 
 class Progress:
-    """One progress bar over all episodes of all jobs (thread-safe)."""
+    """One progress line over all episodes of all jobs (thread-safe)."""
 
-    def __init__(self, total: int) -> None:
-        self.total, self.done, self.landed = total, 0, 0
+    def __init__(self, total: int, done: int = 0, landed: int = 0) -> None:
+        self.total, self.done, self.landed = total, done, landed
         self._lock = threading.Lock()
         self._start = time.monotonic()
         self._tty = sys.stderr.isatty()
@@ -157,7 +230,7 @@ class Progress:
             self.done += 1
             self.landed += int(landed)
             width = 30
-            filled = int(width * self.done / self.total)
+            filled = int(width * self.done / max(self.total, 1))
             line = (
                 f"[{'#' * filled}{'.' * (width - filled)}] {self.done}/{self.total} episodes, "
                 f"{self.landed} landed, {time.monotonic() - self._start:.0f} s"
@@ -166,56 +239,6 @@ class Progress:
             if self._tty and self.done == self.total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
-
-
-_EPISODE_LINE = re.compile(r"^run_all: episode \d+: (\w+)")
-
-
-def run_set(name: str, args, out: Path, domain_id: int, progress: Progress) -> dict:
-    summary = out / f"{name}.json"
-    argv = [
-        sys.executable,
-        str(ROOT / "bringup" / "run_all.py"),
-        "--scenario",
-        name,
-        "--episodes",
-        str(args.episodes),
-        "--mode",
-        args.mode,
-        "--rate",
-        str(args.rate),
-        "--record",
-        str(out / f"{name}.mcap"),
-        "--summary-json",
-        str(summary),
-        "--domain-id",
-        str(domain_id),
-        "--quiet",
-    ]
-    for flag in ("profile", "gnc", "allocation", "reference", "latency"):
-        if getattr(args, flag):
-            argv += [f"--{flag}", getattr(args, flag)]
-    if not getattr(args, "bridge", False):
-        argv.append("--no-bridge")
-    argv += ["--tof", args.tof, "--latency-seed", str(args.latency_seed)]
-    if args.free_clock:
-        argv.append("--free-clock")
-    env = rosenv.child_env(domain_id=domain_id, log_dir=out / "logs" / name / "ros")
-    log = (out / "logs" / f"{name}.out").open("w")
-    proc = subprocess.Popen(
-        argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-    )
-    for line in proc.stdout:
-        log.write(line)
-        match = _EPISODE_LINE.match(line)
-        if match:
-            progress.episode(match.group(1) == "landed")
-    code = proc.wait()
-    log.close()
-    result = {"name": name, "exit_code": code, "episodes": []}
-    if summary.is_file():
-        result.update(json.loads(summary.read_text()))
-    return result
 
 
 def _mean(values) -> float:
@@ -376,36 +399,56 @@ def tof_label(scenarios) -> str:
 
 
 def describe(args: dict, *, n_sets: int, wall_s: float | None = None) -> str:
-    """Which experiment a campaign was: mode, rate, clock, profile, GNC, t_f, latency."""
+    """Which experiment a campaign was: what it flew, engine or mode, rate, clock, profile, GNC,
+    allocation, reference, t_f, latency (``args``: its options, :func:`experiment_of`)."""
+    if args.get("preset") == "envelope":
+        text = f"{args['episodes']} draws of {args.get('envelope')!r} with seed {args.get('seed')}"
+    else:
+        text = f"{n_sets} input sets x {args['episodes']} episodes"
     mode = args["mode"]
-    text = f"{n_sets} input sets x {args['episodes']} episodes, mode {mode}"
-    if mode == "fast":
-        text += f" x{args['rate']:g}"
-        text += " (free clock)" if args.get("free_clock") else " (clock waits for the controller)"
+    if args.get("engine") == "offline":
+        text += ", engine offline (lockstep order)"
+    else:
+        text += f", mode {mode}"
+        if mode == "fast":
+            text += f" x{args['rate']:g}"
+            clock = "free clock" if args.get("free_clock") else "clock waits for the controller"
+            text += f" ({clock})"
     words = args.get("gnc_words") or (
-        f"gnc {args.get('gnc') or 'paper'}, allocation {args.get('allocation') or 'slsqp'}, "
+        f"gnc {args.get('gnc') or DEFAULT_GNC}, allocation {args.get('allocation') or 'slsqp'}, "
         f"reference {args.get('reference') or 'kdtree'}"
     )
     text += (
-        f", profile {args.get('profile') or DEFAULT_PROFILE}, {words}, "
-        f"time of flight {args.get('tof_flown') or args.get('tof', 'scenario')}"
+        f", profile {args.get('profile') or DEFAULT_PROFILE}, {words}, time of flight "
+        f"{args.get('tof_flown') or args.get('tof', TimeOfFlight.SCENARIO.value)}"
     )
     if args.get("latency"):
         text += f", injected command age {args['latency']} (seed {args.get('latency_seed', 0)})"
     if wall_s is not None:
-        text += f"; wall time {wall_s:.0f} s on {_cpu_count()} cores"
+        text += f"; wall time {wall_s:.0f} s on {_cores()} cores"
     return text
 
 
+def experiment_of(plan: dict) -> dict:
+    """What a campaign folder's ``campaign.json`` says was flown: the plan's options (a folder
+    written before campaigns kept a plan has its command line, ``args``, instead)."""
+    return plan["options"] if "options" in plan else plan["args"]
+
+
 def compare(dirs: list[Path]) -> str:
-    """The comparison table of finished campaigns (``campaign.json`` in each folder)."""
+    """The comparison table of finished Table 2 campaigns (``campaign.json`` in each folder)."""
     runs = []
     for folder in dirs:
         path = folder / "campaign.json"
         if not path.is_file():
             raise ValueError(f"{folder}: no campaign.json (not a finished campaign folder)")
-        runs.append(json.loads(path.read_text()))
-    modes = [r["args"]["mode"] for r in runs]
+        run = json.loads(path.read_text())
+        if experiment_of(run).get("preset", "table2") != "table2":
+            raise ValueError(f"{folder}: not a Table 2 campaign (--compare sets only those)")
+        if "rows" not in run:
+            raise ValueError(f"{folder}: the campaign has not finished (--resume it first)")
+        runs.append(run)
+    modes = [experiment_of(r)["mode"] for r in runs]
     ref = modes.index(RunMode.REALTIME.value) if RunMode.REALTIME.value in modes else 0
     order = [ref] + [i for i in range(len(runs)) if i != ref]
     runs = [runs[i] for i in order]
@@ -414,7 +457,7 @@ def compare(dirs: list[Path]) -> str:
     lines = ["Campaigns compared (A is the reference):", ""]
     for name, run, folder in zip(names, runs, dirs, strict=True):
         n_sets = len(run["rows"])
-        lines.append(f"- {name}: {describe(run['args'], n_sets=n_sets)} ({folder.name})")
+        lines.append(f"- {name}: {describe(experiment_of(run), n_sets=n_sets)} ({folder.name})")
     lines.append("")
     cols = ["landed"] + [t for t, _k, _f in COMPARED] + ["command age p50 / p95 / max (ticks)"]
     lines.append("| input set | " + " | ".join(f"{c}: {' / '.join(names)}" for c in cols) + " |")
@@ -468,6 +511,160 @@ def summary_figure(rows: list[dict], path: Path, header: str = "") -> None:
     plt.close(fig)
 
 
+# --- planning ----------------------------------------------------------------------------------
+
+
+def experiment_options(args) -> dict:
+    """What the campaign flies (the plan keeps these; ``--resume`` reuses them). Raises
+    ValueError for options that do not go together."""
+    mode = args.mode
+    if args.engine == "offline":
+        if mode not in (None, RunMode.LOCKSTEP.value):
+            raise ValueError(
+                f"--mode {mode}: the offline engine flies in lockstep order; use --engine graph"
+            )
+        for flag, given in (("--free-clock", args.free_clock), ("--bridge", args.bridge)):
+            if given:
+                raise ValueError(f"{flag}: an option of the graph engine; use --engine graph")
+        mode = RunMode.LOCKSTEP.value
+    mode = mode or RunMode.FAST.value
+    if args.latency and mode == RunMode.REALTIME.value:
+        raise ValueError("--latency injects a command age in lockstep or fast mode, not realtime")
+    if args.latency_seed < 0:
+        raise ValueError(f"--latency-seed must be >= 0, got {args.latency_seed}")
+    return {
+        "preset": args.preset,
+        "episodes": args.episodes,
+        "engine": args.engine,
+        "mode": mode,
+        "rate": args.rate,
+        "profile": args.profile,
+        "allocation": args.allocation,
+        "reference": args.reference,
+        "sets": args.sets,
+        "gnc": args.gnc,
+        "tof": args.tof,
+        "latency": args.latency,
+        "latency_seed": args.latency_seed,
+        "free_clock": args.free_clock,
+        "bridge": args.bridge,
+        "seed": args.seed,
+        "envelope": args.envelope,
+    }
+
+
+def plan_jobs(options: dict) -> list[Job]:
+    """Every job of the campaign, in order (raises ConfigError/ValueError for bad options).
+    Also sets ``options["tof_flown"]``: the times of flight the jobs fly, in words."""
+    if options["episodes"] < 1:
+        raise ValueError(f"--episodes must be >= 1, got {options['episodes']}")
+    common = {
+        key: options[key]
+        for key in ("engine", "mode", "rate", "profile", "allocation", "reference", "gnc")
+    }
+    common.update(free_clock=options.get("free_clock", False), bridge=options.get("bridge", False))
+    if options["preset"] == "envelope":
+        return _envelope_jobs(options, common)
+    names = PRESETS[options["preset"]]
+    if options["sets"]:
+        wanted = [s.strip() for s in options["sets"].split(",") if s.strip()]
+        unknown = [s for s in wanted if s not in names]
+        if unknown:
+            raise ValueError(f"--sets names {unknown} not in preset {options['preset']}")
+        names = wanted
+    tof = options.get("tof", TimeOfFlight.SCENARIO.value)
+    flown = []
+    for name in names:  # what each input set's controller flies (the GNC may set its own t_f)
+        scenario = load_scenario(name).with_time_of_flight(tof)
+        gnc, config = _controller(options, scenario.profile_name(options["profile"]))
+        flown.append(gnc.apply(scenario, config, time_of_flight=tof))
+    for name in names:  # a from: model names a recording per input set: each must be there
+        resolve_latency(options["latency"], set_name=name)
+    options["tof_flown"] = tof_label(flown)
+    options["gnc_words"] = _gnc_words(gnc, config)
+    graph = options["engine"] == "graph"
+    return [
+        Job(
+            id=name,
+            scenario=name,
+            episodes=options["episodes"],
+            tof=tof,
+            latency=options["latency"],
+            latency_seed=options.get("latency_seed", 0),
+            record=f"{name}.mcap" if graph else None,
+            **common,
+        )
+        for name in names
+    ]
+
+
+def _envelope_jobs(options: dict, common: dict) -> list[Job]:
+    if options["seed"] < 0:
+        raise ValueError(f"--seed must be >= 0, got {options['seed']}")
+    envelope = load_envelope(options["envelope"])
+    tof = TimeOfFlight(options.get("tof", TimeOfFlight.SCENARIO.value))
+    if tof is TimeOfFlight.PAPER:
+        raise ValueError(
+            "--tof paper: an envelope draw has no paper figures; fly the envelope's time of "
+            "flight (--tof scenario) or the searched one (--tof searched)"
+        )
+    if tof is TimeOfFlight.SEARCHED:  # written into every draw's file, which flies it again
+        envelope = dataclasses.replace(envelope, base={**envelope.base, "time_of_flight_s": None})
+    first = scenario_of(envelope, draw(envelope, options["seed"], 0))
+    gnc, config = _controller(options, first.profile_name(options["profile"]))
+    fixed = gnc.apply(first, config, time_of_flight=tof).time_of_flight_s  # the GNC may set it
+    options["tof_flown"] = "searched" if fixed is None else f"{float(fixed):g} s"
+    options["gnc_words"] = _gnc_words(gnc, config)
+    if options["latency"]:
+        resolve_latency(options["latency"], set_name=envelope.name)
+    jobs = []
+    for index in range(options["episodes"]):
+        d = draw(envelope, options["seed"], index)
+        jobs.append(
+            Job(
+                id=d.name,
+                scenario=f"{d.name}.yaml",
+                scenario_text=scenario_yaml(
+                    envelope, d, latency=options["latency"], gnc=options["gnc"]
+                ),
+                episodes=1,
+                latency=d.latency or options["latency"],
+                latency_seed=d.latency_seed,
+                record=f"recordings/{d.name}.mcap" if options["engine"] == "graph" else None,
+                meta={"draw": d.summary()},
+                **common,
+            )
+        )
+    return jobs
+
+
+def _controller(options: dict, profile: str) -> tuple[GncSelection, ControllerConfig]:
+    """The campaign's GNC and the controller it flies with a profile (by name): the GNC's
+    choices with ``--allocation`` and ``--reference`` over them."""
+    gnc = load_gnc(options["gnc"] or DEFAULT_GNC)
+    overrides = {
+        key: options[option]
+        for key, option in (("allocation_method", "allocation"), ("reference_mode", "reference"))
+        if options[option]
+    }
+    return gnc, gnc.controller_config(load_profile(profile).name, overrides)
+
+
+def _gnc_words(gnc: GncSelection, config: ControllerConfig) -> str:
+    """``gnc NAME, allocation A, reference R, attitude T``: what the controller flies."""
+    return (
+        f"gnc {gnc.name}, allocation {config.allocation_method.value}, reference "
+        f"{config.reference_mode.value}, attitude {config.attitude_reference.value}"
+    )
+
+
+def _cores() -> int:
+    return os.cpu_count() or 1
+
+
+# --- running -----------------------------------------------------------------------------------
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.compare:
@@ -475,111 +672,176 @@ def main(argv: list[str] | None = None) -> int:
             table = compare([d.resolve() for d in args.compare])
         except (ValueError, KeyError, json.JSONDecodeError) as exc:
             print(f"campaign: {exc}", file=sys.stderr)
-            return 2
+            return EXIT_SETUP
         (args.compare[0] / "compare.md").write_text(table)
         print(table)
-        return 0
-    names = PRESETS[args.preset]
-    if args.sets:
-        wanted = [s.strip() for s in args.sets.split(",") if s.strip()]
-        unknown = [s for s in wanted if s not in names]
-        if unknown:
-            print(f"campaign: --sets names {unknown} not in preset {args.preset}", file=sys.stderr)
-            return 2
-        names = wanted
-    if args.episodes < 1 or args.jobs < 1:
-        print("campaign: --episodes and --jobs must be >= 1", file=sys.stderr)
-        return 2
+        return EXIT_OK
     try:
-        if args.latency and args.mode == RunMode.REALTIME.value:
-            raise ValueError("--latency injects a command age in lockstep or fast mode")
-        gnc = load_gnc(args.gnc)
-        config = gnc.controller_config(load_profile(args.profile or DEFAULT_PROFILE).name)
-        flown = [
-            gnc.apply(
-                load_scenario(name).with_time_of_flight(args.tof), config, time_of_flight=args.tof
-            )
-            for name in names
-        ]
-        for name in names:
-            resolve_latency(args.latency, set_name=name)
-        args.tof_flown = tof_label(flown)
-        args.gnc_words = _gnc_words(args, args.profile or DEFAULT_PROFILE)
-    except (ConfigError, ValueError) as exc:
+        store, options, jobs, execution = _prepare(args)
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"campaign: {exc}", file=sys.stderr)
-        return 2
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = (args.out or ROOT / "runs" / f"campaign-{args.preset}-{args.mode}-{stamp}").resolve()
-    (out / "logs").mkdir(parents=True, exist_ok=True)
-    progress = Progress(len(names) * args.episodes)
-    start = time.monotonic()
-    base = rosenv.pick_domain_id()
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        futures = [
-            pool.submit(run_set, name, args, out, rosenv.pick_domain_id(base + 7 * i), progress)
-            for i, name in enumerate(names)
-        ]
-        results = [f.result() for f in futures]
-    wall = time.monotonic() - start
-    rows = aggregate(results)
-    header = "Table 2 campaign: " + describe(vars(args), n_sets=len(names), wall_s=wall)
-    write_tables(rows, out, header)
-    summary_figure(rows, out / "table2.png", header)
-    if not args.no_figures:
-        for name in names:
-            subprocess.run(
-                [
-                    sys.executable,
-                    "-m",
-                    "lander_analysis",
-                    "report",
-                    str(out / f"{name}.mcap"),
-                    "--out",
-                    str(out / "figures" / name),
-                ],
-                stdout=subprocess.DEVNULL,
-                check=False,
-            )
-    (out / "campaign.json").write_text(
-        json.dumps(
-            {
-                "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
-                "wall_time_s": wall,
-                "rows": rows,
-                "results": results,
-            },
-            indent=2,
-            default=str,
-        )
+        return EXIT_SETUP
+    pending = store.pending(jobs)
+    known = store.results(jobs)
+    already = [r for r in known.values() if r.get("status") == DONE]
+    progress = Progress(
+        sum(j.episodes for j in jobs),
+        done=sum(len(r["episodes"]) for r in already),
+        landed=sum(1 for r in already for e in r["episodes"] if e.get("landed")),
     )
-    print((out / "table2.md").read_text())
-    failures = campaign_failures(results, out / "logs")
+    print(
+        f"campaign: {len(jobs)} jobs ({len(jobs) - len(pending)} already done), engine "
+        f"{options['engine']}, backend {execution['backend']}; results in {store.folder}",
+        file=sys.stderr,
+    )
+
+    def on_result(result: dict, blobs: dict) -> None:
+        store.write_result(result, blobs)
+        if result["status"] != DONE:
+            print(f"\ncampaign: job {result['id']}: {result['status']}: {result['reason']}",
+                  file=sys.stderr)  # fmt: skip
+        for episode in result.get("episodes", []):
+            progress.episode(bool(episode.get("landed")))
+
+    start = time.monotonic()
+    pool = None
+    try:
+        if pending:
+            pool = make_pool(
+                execution["backend"],
+                jobs=execution["jobs"],
+                out_dir=store.folder,
+                address=execution["address"],
+                cpus_per_worker=execution["cpus_per_worker"],
+            )
+            dispatch(pool, pending, on_result, retries=execution["retries"])
+    except KeyboardInterrupt:
+        if pool is not None:
+            pool.close(kill=True)
+        _record_run(store, execution, time.monotonic() - start, interrupted=True)
+        done = len([r for r in store.results(jobs).values() if r.get("status") == DONE])
+        print(
+            f"\ncampaign: interrupted; {done} of {len(jobs)} jobs done. Finish with: "
+            f"python bringup/campaign.py --resume {store.folder}",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    except (RuntimeError, ValueError) as exc:
+        if pool is not None:
+            pool.close(kill=True)
+        print(f"campaign: {exc}", file=sys.stderr)
+        return EXIT_SETUP
+    if pool is not None:
+        pool.close()
+    wall = _record_run(store, execution, time.monotonic() - start, interrupted=False)
+    results = store.results(jobs)
+    if options["preset"] == "envelope":
+        return _envelope_report(store, options, execution, jobs, results, wall)
+    return _table2_report(store, options, execution, jobs, results, wall)
+
+
+def _prepare(args) -> tuple[ResultStore, dict, list[Job], dict]:
+    execution = {key: getattr(args, key) for key in EXECUTION_OPTIONS}
+    if execution["jobs"] is not None and execution["jobs"] < 1:
+        raise ValueError(f"--jobs must be >= 1, got {execution['jobs']}")
+    if execution["retries"] < 0:
+        raise ValueError(f"--retries must be >= 0, got {execution['retries']}")
+    if args.resume is not None:
+        store = ResultStore(args.resume)
+        plan = store.read_plan()
+        options = plan["options"]
+        jobs = [Job.from_dict(j) for j in plan["jobs"]]
+        return store, options, jobs, execution
+    options = experiment_options(args)
+    jobs = plan_jobs(options)
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    folder = args.out or ROOT / "runs" / f"campaign-{options['preset']}-{options['engine']}-{stamp}"
+    store = ResultStore(folder)
+    if store.plan_path.is_file():
+        raise ValueError(f"{store.folder} holds a campaign already: --resume it, or pick --out")
+    store.folder.mkdir(parents=True, exist_ok=True)
+    for job in jobs:
+        write_scenario(job, store.folder)
+    store.write_plan(options, jobs, runs=[])
+    return store, options, jobs, execution
+
+
+def _record_run(store: ResultStore, execution: dict, wall_s: float, *, interrupted: bool) -> float:
+    """Add this run to the plan's list of runs; returns the campaign's total wall time."""
+    runs = store.read_plan().get("runs", [])
+    runs.append({**execution, "wall_time_s": wall_s, "interrupted": interrupted,
+                 "cores": _cores()})  # fmt: skip
+    store.update_plan(runs=runs)
+    return sum(r["wall_time_s"] for r in runs)
+
+
+def _exit_code(result: dict) -> int:
+    """``run_all.py``'s exit status for what a job did: 0 all landed, 1 not, 2 not flown."""
+    if result.get("status") != DONE:
+        return 2
+    return 0 if all(e.get("landed") for e in result.get("episodes", [])) else 1
+
+
+def _print_failures(per_set: list[dict]) -> None:
+    failures = campaign_failures(per_set)
     if failures:
         print(f"campaign: {len(failures)} failure(s):")
         for line in failures:
             print(f"  {line}")
-    print(f"campaign: {progress.landed}/{progress.total} landed in {wall:.0f} s; results in {out}")
-    return 0 if progress.landed == progress.total else 1
 
 
-def _gnc_words(args, profile: str) -> str:
-    """``gnc NAME, allocation A, reference R, attitude T``: what the controller flies, the GNC's
-    choices with --allocation and --reference over them (profile: its name or path)."""
+def _table2_report(store, options, execution, jobs, results, wall) -> int:
+    out = store.folder
+    per_set = []
+    for job in jobs:
+        result = results.get(job.id, {"status": "missing", "reason": "no result", "episodes": []})
+        per_set.append(
+            {
+                "name": job.scenario,
+                "exit_code": _exit_code(result),
+                "episodes": result.get("episodes", []),
+                "status": result.get("status"),
+                "reason": result.get("reason", ""),
+            }
+        )
+    rows = aggregate(per_set)
+    header = "Table 2 campaign: " + describe(options, n_sets=len(jobs), wall_s=wall)
+    write_tables(rows, out, header)
+    summary_figure(rows, out / "table2.png", header)
+    if not execution["no_figures"]:
+        for job in jobs:
+            if job.record and (out / job.record).is_file():
+                subprocess.run(
+                    [sys.executable, "-m", "lander_analysis", "report", str(out / job.record),
+                     "--out", str(out / "figures" / job.scenario)],
+                    stdout=subprocess.DEVNULL,
+                    check=False,
+                )  # fmt: skip
+    store.update_plan(wall_time_s=wall, rows=rows, results=per_set)
+    print((out / "table2.md").read_text())
+    _print_failures(per_set)
+    total = sum(j.episodes for j in jobs)
+    landed = sum(1 for r in per_set for e in r["episodes"] if e.get("landed"))
+    print(f"campaign: {landed}/{total} landed in {wall:.0f} s; results in {out}")
+    return EXIT_OK if landed == total else EXIT_FAILED
 
-    gnc = load_gnc(args.gnc)
-    overrides = {}
-    if args.allocation:
-        overrides["allocation_method"] = args.allocation
-    if args.reference:
-        overrides["reference_mode"] = args.reference
-    config = gnc.controller_config(load_profile(profile).name, overrides)
-    return (
-        f"gnc {gnc.name}, allocation {config.allocation_method.value}, reference "
-        f"{config.reference_mode.value}, attitude {config.attitude_reference.value}"
-    )
 
-
-def _cpu_count() -> int:
-    import os
-
-    return os.cpu_count() or 1
+def _envelope_report(store, options, execution, jobs, results, wall) -> int:
+    out = store.folder
+    envelope = load_envelope(options["envelope"])
+    rows = envelope_report.draw_rows(jobs, results)
+    summary = envelope_report.summarise(rows)
+    header = "Envelope campaign: " + describe(options, n_sets=len(jobs), wall_s=wall)
+    (out / "envelope.md").write_text(envelope_report.markdown(rows, summary, header))
+    envelope_report.write_csv(rows, out / "envelope.csv")
+    envelope_report.figures(rows, envelope.target_pos_m, out, header)
+    store.update_plan(wall_time_s=wall, summary=summary)
+    print((out / "envelope.md").read_text())
+    not_flown = [
+        {"name": job.id, "exit_code": 2, "episodes": [], "reason": r.get("reason", "no result")}
+        for job in jobs
+        if (r := results.get(job.id, {})).get("status") != DONE
+    ]  # the draws' outcomes are findings, listed above; what was not flown is a failure
+    _print_failures(not_flown)
+    print(f"campaign: {len(jobs)} draws in {wall:.0f} s; results in {out}")
+    return EXIT_OK if not not_flown else EXIT_FAILED

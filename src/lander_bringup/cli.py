@@ -22,7 +22,8 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
 def campaign_failures(results: list[dict], logs: Path | None = None) -> list[str]:
     """One line per episode that did not land (with its reason) and per input set whose run
-    failed before its episodes ended (exit status 2, or no summary), in the order run."""
+    failed before its episodes ended (exit status 2, or no summary), in the order run; a
+    result that says why it was not flown (``reason``) is listed with that reason."""
     lines = []
     for res in results:
         name, episodes = res["name"], res.get("episodes", [])
@@ -31,7 +32,9 @@ def campaign_failures(results: list[dict], logs: Path | None = None) -> list[str
                 lines.append(
                     f"{name} episode {e.get('episode')}: {e.get('outcome')} ({e.get('reason')})"
                 )
-        if res.get("exit_code") not in (0, 1) or not episodes:
+        if (res.get("exit_code") not in (0, 1) or not episodes) and res.get("reason"):
+            lines.append(f"{name}: not flown after {len(episodes)} episode(s): {res['reason']}")
+        elif res.get("exit_code") not in (0, 1) or not episodes:
             where = f"; see {logs / f'{name}.out'}" if logs is not None else ""
             lines.append(
                 f"{name}: run_all.py exited with status {res.get('exit_code')} after "

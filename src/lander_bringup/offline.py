@@ -40,7 +40,7 @@ from lander_core.validate import ConfigError
 from lander_guidance.search import GuidancePlanner, GuidanceResult
 from lander_sim.config import SimConfig
 from lander_sim.outcome import EpisodeResult
-from lander_sim.plant import LanderPlant
+from lander_sim.plant import LanderPlant, plant_for_scenario
 
 #: Figures of the episode analysis an offline summary carries.
 ANALYSIS_KEYS = (
@@ -153,7 +153,7 @@ def fly(
     ``analyse``: also analyse the episode as a recording would be (``OfflineEpisode.report``).
     """
     start = time.perf_counter()
-    plant = LanderPlant(profile, scenario.wind, scenario.episode, config=sim)
+    plant = plant_for_scenario(profile, scenario, config=sim)
     steps = _Steps() if analyse else None
     try:
         state = plant.reset(scenario.initial_pos_m, scenario.initial_vel_m_s, scenario.target_pos_m)

@@ -59,7 +59,7 @@ from lander_msgs_py.node_main import run_node
 from lander_msgs_py.params import COMMON_FILE, declare_from_file, run_choice
 from lander_sim.config import PARAMETER_FILE, SimNodeConfig
 from lander_sim.fast_clock import Action, ControllerReport, FastClock, SimSide
-from lander_sim.plant import LanderPlant, command_expired
+from lander_sim.plant import command_expired, plant_for_scenario
 
 #: Warnings about refused or stale commands are logged at most this often (s, wall).
 WARN_PERIOD_S = 2.0
@@ -132,7 +132,7 @@ class SimNode(Node):
             )
         self.config = node.plant
         s = self.scenario
-        self.plant = LanderPlant(self.profile, s.wind, s.episode, config=self.config, gui=node.gui)
+        self.plant = plant_for_scenario(self.profile, s, config=self.config, gui=node.gui)
 
         self.episode = 0
         self.phase = FlightPhase.IDLE
@@ -191,9 +191,7 @@ class SimNode(Node):
         if req.scenario:
             try:
                 scenario = load_scenario(req.scenario)
-                plant = LanderPlant(
-                    self.profile, scenario.wind, scenario.episode, config=self.config
-                )
+                plant = plant_for_scenario(self.profile, scenario, config=self.config)
             except Exception as exc:  # noqa: BLE001 - no request may take the simulator down
                 resp.success = False
                 resp.message = (
