@@ -56,6 +56,10 @@ class EpisodeEnd:
     wall_time_s: float
     oversize_commands: int = 0
     clock_deadline_misses: int = 0  # fast mode: clock moves forced by the wall-clock deadline
+    touchdown_vertical_speed_m_s: float = math.nan
+    touchdown_horizontal_speed_m_s: float = math.nan
+    touchdown_tilt_deg: float = math.nan
+    max_tilt_in_flight_deg: float = math.nan
     guidance_status: int = GUIDANCE_UNKNOWN  # GuidancePath.STATUS_* of the release command
     guidance_message: str = ""
     faults: str = ""  # the simulator's injected faults (lander_core.faults spelling)
@@ -90,6 +94,10 @@ class EpisodeEnd:
             wall_time_s=wall_time_s,
             oversize_commands=status.oversize_commands,
             clock_deadline_misses=status.clock_deadline_misses,
+            touchdown_vertical_speed_m_s=status.touchdown_vertical_speed_m_s,
+            touchdown_horizontal_speed_m_s=status.touchdown_horizontal_speed_m_s,
+            touchdown_tilt_deg=status.touchdown_tilt_deg,
+            max_tilt_in_flight_deg=status.max_tilt_in_flight_deg,
             guidance_status=status.guidance_status,
             guidance_message=status.guidance_message,
             faults=status.faults,

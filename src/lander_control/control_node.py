@@ -21,8 +21,9 @@ done its work for the current instant (:mod:`lander_sim.fast_clock`).
 With ``delay_compensation`` the state is predicted forward by the expected command age before
 the command is computed (:mod:`lander_control.delay`; the ages come from
 ``/lander/thrust_applied``).
-Parameters: ``config/nodes/common.yaml`` (scenario, profile, mode) and
-``config/nodes/control.yaml``.
+Parameters: ``config/nodes/common.yaml`` (scenario, profile, mode, gnc) and
+``config/nodes/control.yaml``; the GNC selection (:mod:`lander_control.gnc`) sets the defaults of
+the latter and the guidance options of the plan request.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from lander_control.config import PARAMETER_FILE, ControllerConfig
 from lander_control.controller import LanderController, all_off_command
 from lander_control.delay import DelayCompensator
+from lander_control.gnc import load_gnc
 from lander_core.problem import GuidanceProblem
 from lander_core.types import FlightPhase, GuidanceStatus, RunMode
 from lander_msgs_py import rosenv, topics
@@ -51,7 +53,7 @@ from lander_msgs_py.convert import (
     wrench_to_msg,
 )
 from lander_msgs_py.node_main import run_node
-from lander_msgs_py.params import COMMON_FILE, declare_from_file, run_choice
+from lander_msgs_py.params import COMMON_FILE, declare_from_file, declare_values, run_choice
 
 #: Period of the wall-clock retry while the plan service is not discovered yet, s.
 PLAN_RETRY_S = 0.1
@@ -83,11 +85,15 @@ def tick_timing(
 class ControlNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("control_node", **kwargs)
-        params = declare_from_file(self, COMMON_FILE, PARAMETER_FILE, rosenv.RUN_PARAMETERS)
-        self._run_token = params.pop(rosenv.RUN_TOKEN_PARAMETER)
-        run = run_choice(params, "control")
-        self.mode, self.scenario, self.profile_name = run.mode, run.scenario, run.profile_name
+        common = declare_from_file(self, COMMON_FILE, rosenv.RUN_PARAMETERS)
+        self._run_token = common.pop(rosenv.RUN_TOKEN_PARAMETER)
+        run = run_choice(common, "control")
+        self.mode, self.profile_name = run.mode, run.profile_name
+        self.gnc = load_gnc(run.gnc)
+        defaults = self.gnc.control_parameters(run.profile.name)
+        params = declare_values(self, defaults, where=f"{PARAMETER_FILE}.yaml, gnc {run.gnc}")
         self.config = ControllerConfig.from_mapping(params)
+        self.scenario = self.gnc.apply(run.scenario, self.config, time_of_flight=run.time_of_flight)
         self.controller = LanderController(run.profile, self.config)
         self._problem = self.scenario.guidance_problem(run.profile)
         problem_to_request(self._problem)  # what a request cannot carry (n_nodes) fails at start

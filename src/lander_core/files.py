@@ -153,7 +153,7 @@ def available(kind: str) -> list[str]:
 
 def resolve(name_or_path: str | os.PathLike[str], kind: str) -> Path:
     """A path to an existing YAML file, or a shipped name such as ``paper`` or ``table2-6``."""
-    label = kind[:-1]
+    label = kind[:-1] if kind.endswith("s") else kind
     try:
         text = os.fspath(name_or_path)
     except TypeError:

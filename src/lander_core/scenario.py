@@ -17,8 +17,10 @@ key is checked, so a typo is an error naming it::
     discretisation: {nodes_per_second: 15}      # or {n_nodes: 200}
     time_of_flight_s: null                      # a number fixes t_f and skips the search;
                                                 # "paper": the paper section's t_f_guidance_s
+    terminal_descent: {gate_height_m, speed_m_s}  # optional: end straight down (problem.py)
     episode: {timeout_s, settle_window_s, settle_speed_m_s, max_tilt_deg, bounds_m: {min, max},
-              fly_min_landing_error: false}   # true: fly a plan that misses the target
+              max_touchdown_speed_m_s,             # optional: a faster touchdown fails
+              fly_min_landing_error: false}        # true: fly a plan that misses the target
     paper: {t_f_guidance_s, ...}                # the published figures of the input set
 
 :meth:`Scenario.guidance_problem` turns a scenario and a vehicle profile into the guidance
@@ -40,6 +42,7 @@ from lander_core.problem import (
     Discretisation,
     GuidanceProblem,
     PathConstraints,
+    TerminalDescent,
     Vehicle,
     build_problem,
     time_of_flight_errors,
@@ -142,6 +145,8 @@ class EpisodeLimits:
     max_tilt_deg: float  # landed only if the body axis is within this of vertical
     bounds_min_m: np.ndarray  # leaving this box fails the episode
     bounds_max_m: np.ndarray
+    #: a first foot contact faster than this fails the episode (HARD_LANDING); None: no limit
+    max_touchdown_speed_m_s: float | None = None
     #: fly a minimum-landing-error plan (the target out of reach) instead of ending NOT_FLOWN
     fly_min_landing_error: bool = False
 
@@ -188,6 +193,7 @@ class Scenario:
     episode: EpisodeLimits
     paper: PaperFigures
     source: str = ""  # the file it was read from
+    terminal_descent: TerminalDescent | None = None  # None: the plan ends at the target
 
     def profile_name(self, override: str | None = None, *, default: str = DEFAULT_PROFILE) -> str:
         """The vehicle profile to fly: ``override``, else the file's, else ``default``.
@@ -242,6 +248,7 @@ class Scenario:
                 discretisation=self.discretisation,
                 time_of_flight_s=self.time_of_flight_s,
                 name=self.name,
+                terminal_descent=self.terminal_descent,
             )
         except ConfigError as exc:
             raise ConfigError(f"scenario {shown(self.name)}.{exc}") from exc
@@ -300,12 +307,12 @@ def wind_from_dict(data: dict[str, Any], *, where: str = "wind") -> WindProfile:
 
 _SCENARIO_KEYS = {
     "name", "description", "profile", "vehicle", "gravity_m_s2", "wind", "initial", "target",
-    "constraints", "discretisation", "time_of_flight_s", "episode", "paper",
+    "constraints", "discretisation", "time_of_flight_s", "episode", "paper", "terminal_descent",
 }  # fmt: skip
 _STATE_KEYS = {"position_m", "velocity_m_s"}
 _EPISODE_KEYS = {
     "timeout_s", "settle_window_s", "settle_speed_m_s", "max_tilt_deg", "bounds_m",
-    "fly_min_landing_error",
+    "max_touchdown_speed_m_s", "fly_min_landing_error",
 }  # fmt: skip
 _BOUNDS_KEYS = {"min", "max"}
 
@@ -383,6 +390,7 @@ def scenario_from_dict(
         episode=episode,
         paper=paper,
         source=source,
+        terminal_descent=_terminal_descent(data, w),
     )
 
 
@@ -404,7 +412,7 @@ def _raise_first(errors: list[str], where: str) -> None:
 
 def _vehicle(data: dict[str, Any], w: str) -> Vehicle:
     v = section(data, "vehicle", w)
-    keys = tuple(Vehicle.__dataclass_fields__)
+    keys = Vehicle.GIVEN_KEYS
     reject_unknown(v, set(keys), f"{w}.vehicle")
     vehicle = Vehicle(**{key: number(v, key, f"{w}.vehicle") for key in keys})
     _raise_first(vehicle.errors(), w)
@@ -421,6 +429,19 @@ def _constraints(data: dict[str, Any], w: str) -> PathConstraints:
     constraints = PathConstraints(**values)
     _raise_first(constraints.errors(need_propellant_fraction=False), w)
     return constraints
+
+
+def _terminal_descent(data: dict[str, Any], w: str) -> TerminalDescent | None:
+    if data.get("terminal_descent") is None:
+        return None
+    wt = f"{w}.terminal_descent"
+    section_data = _optional_section(data, "terminal_descent", w)
+    reject_unknown(section_data, set(TerminalDescent.keys()), wt)
+    descent = TerminalDescent(
+        **{key: number(section_data, key, wt) for key in TerminalDescent.keys()}
+    )
+    _raise_first(descent.errors(), w)
+    return descent
 
 
 def _discretisation(data: dict[str, Any], w: str) -> Discretisation:
@@ -464,6 +485,15 @@ def _episode(data: dict[str, Any], w: str) -> EpisodeLimits:
         ),
         bounds_min_m=vector(bounds, "min", f"{we}.bounds_m", default=[-500.0, -500.0, -50.0]),
         bounds_max_m=vector(bounds, "max", f"{we}.bounds_m", default=[500.0, 500.0, 1000.0]),
+        max_touchdown_speed_m_s=number(
+            ep,
+            "max_touchdown_speed_m_s",
+            we,
+            default=None,
+            allow_none=True,
+            min_value=0.0,
+            strict_min=True,
+        ),  # fmt: skip
         fly_min_landing_error=ep.get("fly_min_landing_error", False),
     )
     if not isinstance(episode.fly_min_landing_error, bool):
