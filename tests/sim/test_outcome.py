@@ -1,13 +1,14 @@
 """The episode judge on hand-made samples."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from lander_core.scenario import EpisodeLimits
-from lander_core.types import FlightPhase, Outcome
-from lander_sim.outcome import EpisodeJudge
+from lander_core.types import FlightPhase, GuidanceStatus, Outcome
+from lander_sim.outcome import EpisodeJudge, release_refusal
 
 pytestmark = pytest.mark.pure
 
@@ -137,3 +138,69 @@ def test_a_hard_landing_fails_at_the_first_contact_only_with_a_limit():
         feed(j, 0.0, vel=(0.0, 0.0, -speed))
         r = feed(j, DT, vel=(0.0, 0.0, -0.1), feet=ALL)
         assert r.phase is FlightPhase.TOUCHDOWN and r.outcome is Outcome.NONE
+
+
+# --- from outside: aborts, and whether a plan is flown at all ----------------------------------
+
+
+def test_an_abort_in_flight_ends_aborted_with_its_reason_even_after_a_result_was_read():
+    j = judge()
+    r = feed(j, 0.0, pos=TARGET + [0.0, 0.0, 30.0])
+    assert r.outcome is Outcome.NONE  # the result of the running episode is read (and cached)
+    r = j.abort(1.5, "reset into episode 2 before this one ended")
+    assert r.ended and r.outcome is Outcome.ABORTED and r.t_s == 1.5
+    assert r.reason == "reset into episode 2 before this one ended"
+    assert j.result == r
+
+
+@pytest.mark.parametrize("outcome", [Outcome.NOT_FLOWN, Outcome.COMMANDS_LOST])
+def test_an_abort_may_name_the_other_outside_outcomes(outcome):
+    j = judge()
+    feed(j, 0.0, pos=TARGET + [0.0, 0.0, 30.0])
+    r = j.abort(2.0, "why")
+    assert r.outcome is Outcome.ABORTED  # the default
+    j2 = judge()
+    feed(j2, 0.0, pos=TARGET + [0.0, 0.0, 30.0])
+    assert j2.abort(2.0, "why", outcome).outcome is outcome
+
+
+def test_an_abort_keeps_the_verdict_of_an_ended_episode_and_refuses_the_judges_outcomes():
+    j = judge()
+    feed(j, 0.0, body=True)
+    assert j.result.outcome is Outcome.BODY_CONTACT
+    assert j.abort(3.0, "late").outcome is Outcome.BODY_CONTACT
+    assert j.result.reason == "the body touched the ground"
+    with pytest.raises(ValueError, match="LANDED"):
+        judge().abort(0.0, "no", Outcome.LANDED)
+
+
+@pytest.mark.parametrize(
+    "status, message, fly_min, flown, words",
+    [
+        (GuidanceStatus.OPTIMAL, "", False, True, ""),
+        (GuidanceStatus.MIN_LANDING_ERROR, "2300 m short", True, True, ""),
+        (
+            GuidanceStatus.MIN_LANDING_ERROR,
+            "2300 m short",
+            False,
+            False,
+            "guidance min_landing_error: 2300 m short; the scenario does not fly",
+        ),
+        (GuidanceStatus.INFEASIBLE, "not enough thrust", True, False, "guidance infeasible: not"),
+        (
+            GuidanceStatus.INVALID_REQUEST,
+            "z = -5 below",
+            False,
+            False,
+            "guidance invalid_request: z",
+        ),
+        (GuidanceStatus.ERROR, "error", False, False, "guidance error"),
+    ],
+)
+def test_the_release_rule(status, message, fly_min, flown, words):
+    limits = dataclasses.replace(LIMITS, fly_min_landing_error=fly_min)
+    refusal = release_refusal(status, message, limits)
+    assert (refusal == "") is flown
+    assert refusal.startswith(words)
+    if status is GuidanceStatus.ERROR:
+        assert refusal == "guidance error"  # a message that only repeats the status is not shown
