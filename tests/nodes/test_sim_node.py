@@ -574,3 +574,149 @@ def test_a_silent_controller_lets_the_clock_move_only_at_the_deadline_and_it_is_
     status = p.late_status()[-1]
     assert status.clock_deadline_misses >= moved
     assert len(p.states) > n_states
+
+
+# --- ends from outside, the release rule, faults inside the graph ------------------------------
+
+
+def _ended(p: SimPeers, episode: int) -> EpisodeStatus:
+    assert p.graph.spin_until(
+        lambda: any(
+            s.episode == episode and s.phase == LanderState.PHASE_ENDED for s in p.statuses
+        ),
+        5.0,
+    ), f"episode {episode} never ended: {[(s.episode, s.phase) for s in p.statuses]}"
+    return next(
+        s for s in p.statuses if s.episode == episode and s.phase == LanderState.PHASE_ENDED
+    )
+
+
+def test_a_reset_during_flight_ends_the_episode_aborted_with_the_reason(make_peers, drop_scenario):
+    p = make_peers(drop_scenario, "lockstep")
+    assert p.reset(1).success
+    p.wait_state(lambda s: s.phase == LanderState.PHASE_WAITING)
+    for tick in range(3):
+        p.command(tick)
+        p.wait_state(lambda s, tick=tick: s.tick == tick + 1)
+    assert p.reset(2).success
+    status = _ended(p, 1)
+    assert status.outcome == EpisodeStatus.OUTCOME_ABORTED
+    assert status.reason == "reset into episode 2 before this one ended"
+    assert status.t_s == pytest.approx(3 * PUBLISH_DT_S, abs=1e-9)
+    last = [s for s in p.states if s.episode == 1][-1]
+    assert last.phase == LanderState.PHASE_ENDED
+
+
+def test_an_abort_request_ends_a_waiting_episode_not_flown_and_a_flying_one_aborted(
+    make_peers, drop_scenario
+):
+    p = make_peers(drop_scenario, "lockstep")
+    assert p.reset(1).success
+    p.wait_state(lambda s: s.phase == LanderState.PHASE_WAITING)
+    stop = ResetEpisode.Request(episode=1, abort_reason="controller stopped")
+    assert call(p.graph, p.reset_client, stop).success
+    status = _ended(p, 1)
+    assert (status.outcome, status.reason) == (
+        EpisodeStatus.OUTCOME_NOT_FLOWN,
+        "controller stopped",
+    )
+    assert p.reset(2).success
+    p.wait_state(lambda s: s.episode == 2 and s.phase == LanderState.PHASE_WAITING)
+    p.command(0, episode=2)
+    p.wait_state(lambda s: s.episode == 2 and s.tick == 1)
+    wrong = ResetEpisode.Request(episode=1, abort_reason="not the current one")
+    assert not call(p.graph, p.reset_client, wrong).success
+    stop = ResetEpisode.Request(episode=2, abort_reason="interrupted by SIGINT")
+    assert call(p.graph, p.reset_client, stop).success
+    status = _ended(p, 2)
+    assert (status.outcome, status.reason) == (
+        EpisodeStatus.OUTCOME_ABORTED,
+        "interrupted by SIGINT",
+    )
+
+
+@pytest.mark.parametrize(
+    "status, words",
+    [(2, "guidance infeasible: no landing"), (1, "episode.fly_min_landing_error: false")],
+)
+def test_a_plan_the_scenario_does_not_fly_never_releases_the_vehicle(
+    make_peers, drop_scenario, status, words
+):
+    p = make_peers(drop_scenario, "lockstep")
+    assert p.reset(1).success
+    p.wait_state(lambda s: s.phase == LanderState.PHASE_WAITING)
+    msg = ThrustCommand(episode=1, tick=1, state_tick=0, guidance_status=status)
+    msg.guidance_message = "no landing" if status == 2 else "closest landing 2300 m away"
+    msg.upper_n = np.zeros(4)
+    msg.lower_n = np.zeros(4)
+    p.cmd_pub.publish(msg)
+    ended = _ended(p, 1)
+    assert ended.outcome == EpisodeStatus.OUTCOME_NOT_FLOWN and words in ended.reason
+    assert ended.guidance_status == status
+    p.spin_for(0.3)
+    assert p.applied == []  # nothing reached the physics
+    assert {s.tick for s in p.states} == {0}
+    assert {s.phase for s in p.states} == {LanderState.PHASE_WAITING, LanderState.PHASE_ENDED}
+
+
+def test_no_command_in_flight_for_command_loss_s_ends_the_episode_commands_lost(
+    tmp_path, make_peers
+):
+    scenario = tmp_path / "high.yaml"  # high enough not to land within the loss time
+    data = {
+        "name": "high",
+        "description": "released at rest 60 m above its target",
+        "wind": "wind1",
+        "initial": {"position_m": (TARGET_M + [0, 0, 60.0]).tolist(), "velocity_m_s": [0, 0, 0]},
+        "target": {"position_m": TARGET_M.tolist(), "velocity_m_s": [0.0, 0.0, 0.0]},
+        "constraints": {"max_propellant_fraction": 0.7},
+    }
+    scenario.write_text(yaml.safe_dump(data))
+    p = make_peers(str(scenario), "realtime", command_loss_s=0.4)
+    assert p.reset(1).success
+    p.wait_state(lambda s: s.phase == LanderState.PHASE_WAITING)
+    p.command(0)
+    status = _ended_within(p, 1, 10.0)
+    assert status.outcome == EpisodeStatus.OUTCOME_COMMANDS_LOST, status.reason
+    assert status.reason.startswith("no command from the controller for ")
+    silent_ms = float(status.reason.split(" for ")[1].split(" ms")[0])
+    # checked once per tick: the first tick past 400 ms (printed in whole ms)
+    assert 400.0 < silent_ms <= math.ceil(400.0 + 1e3 * PUBLISH_DT_S)
+    assert status.stale_commands == 0  # ended before the command timeout (0.5 s) cut the thrust
+
+
+def _ended_within(p: SimPeers, episode: int, timeout_s: float) -> EpisodeStatus:
+    assert p.graph.spin_until(
+        lambda: any(
+            s.episode == episode and s.phase == LanderState.PHASE_ENDED for s in p.statuses
+        ),
+        timeout_s,
+    ), "never ended"
+    return _ended(p, episode)
+
+
+def test_lockstep_faults_drop_every_command_and_freeze_the_state_for_their_window(
+    make_peers, drop_scenario
+):
+    p = make_peers(drop_scenario, "lockstep", faults="drop-commands:1;freeze-state:100ms@50ms")
+    assert p.reset(1).success
+    p.wait_state(lambda s: s.phase == LanderState.PHASE_WAITING)
+    for tick in range(12):
+        p.command(tick)
+        p.wait_state(lambda s, tick=tick: s.tick == tick + 1)
+    stop = ResetEpisode.Request(episode=1, abort_reason="done")
+    assert call(p.graph, p.reset_client, stop).success
+    status = _ended(p, 1)  # the counts are published with the end
+    assert status.faults == "drop-commands:1;freeze-state:100ms@50ms"
+    assert status.dropped_commands == 11  # every command after the one that released the vehicle
+    flying = [s for s in p.states if s.phase == LanderState.PHASE_FLYING]
+    t = np.array([s.t_s for s in flying])
+    frozen = (t >= 0.05 - 1e-9) & (t < 0.15 - 1e-9)
+    assert status.frozen_states == int(frozen.sum()) == 6  # ticks 3-8 at 60 Hz
+    before = [s for s, f in zip(flying, frozen, strict=True) if not f and s.t_s < 0.05][-1]
+    for s, f in zip(flying, frozen, strict=True):
+        if f:  # the values of the last state before the freeze, at the tick's own time
+            np.testing.assert_array_equal(_pos(s), _pos(before))
+            assert s.velocity.z == before.velocity.z
+    after = [s for s, f in zip(flying, frozen, strict=True) if not f and s.t_s > 0.15]
+    assert after and after[0].velocity.z < before.velocity.z  # falling on again, thrust off
