@@ -566,13 +566,16 @@ def test_a_silent_controller_lets_the_clock_move_only_at_the_deadline_and_it_is_
     n_clock, n_states = len(clock), len(p.states)
     p.spin_for(1.4)
     moved = len(clock) - n_clock
-    # at most one move per deadline (each step needs the /clock and the step after it)
-    assert 1 <= moved <= 1.4 / 0.25 + 1
+    # At each deadline the clock moves (counted); a controller that sent no report during the
+    # whole wait is then not waited for until its next report (this one reports every state it
+    # gets, so after one free move it is waited for again). Running free at x50 would be
+    # 1.4 * 50 * 60 = 4200 moves: the clock still waits nearly all the time.
+    assert 1 <= moved < 0.05 * 1.4 * 50 * 60
     slow.silent = False
     assert p.graph.spin_until(lambda: any(s.phase == LanderState.PHASE_ENDED for s in p.states), 60)
     p.spin_for(0.2)
     status = p.late_status()[-1]
-    assert status.clock_deadline_misses >= moved
+    assert status.clock_deadline_misses >= 1
     assert len(p.states) > n_states
 
 
