@@ -26,6 +26,11 @@ SUMMARY_KEYS = (
     "deadline_misses", "clock_deadline_misses", "stale_ticks", "effective_rate", "sim_lateness_s",
     "dropped_commands", "frozen_states", "faults", "mcap",
 )  # fmt: skip
+#: Figures of a flight, None in an episode that was not flown.
+NOT_FLOWN_NONE = (
+    "max_tilt_in_flight_deg", "rmse_position_m", "rmse_velocity_m_s", "rmse_attitude",
+    "rmse_mass_kg", "rmse_mass_rate_kg_s", "t_f_measured_s",
+)  # fmt: skip
 #: Run-level keys of the summary JSON that :func:`run_notes` adds.
 RUN_NOTE_KEYS = (
     "episodes_requested", "faults", "lost_nodes", "stopped_early", "shm_removed", "logs",
@@ -41,6 +46,7 @@ def _clean(value):
 def episode_summaries(ends: list[EpisodeEnd], record: Path) -> list[dict]:
     """One dict per episode with :data:`SUMMARY_KEYS` (and more), NaN as None."""
     from lander_analysis.report import analyse_recording
+    from lander_core.types import Outcome
 
     try:
         reports = {r.episode: r.to_dict() for r in analyse_recording(record)}
@@ -77,6 +83,8 @@ def episode_summaries(ends: list[EpisodeEnd], record: Path) -> list[dict]:
         )
         if analysis_error:
             row["analysis_error"] = analysis_error
+        if end.outcome is Outcome.NOT_FLOWN:  # never released: no figure of a flight
+            row.update(dict.fromkeys(NOT_FLOWN_NONE))
         for key in SUMMARY_KEYS:
             row.setdefault(key, None)
         rows.append({k: _clean(v) for k, v in row.items()})

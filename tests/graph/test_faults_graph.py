@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hygiene import ShmLedger
 
 from lander_bringup import shm
 
@@ -57,17 +58,39 @@ def _left_processes(tmp_path: Path) -> list[int]:
     return found
 
 
-def _leftover_shm(before: set[str]) -> list[str]:
-    """Fast DDS entries created since ``before`` that no live process holds or locks."""
-    new = {n for n in shm.shm_entries() - before if n.startswith(shm.FASTDDS_PREFIXES)}
-    held = {shm.unit_of(n) for n in shm.holders()}
-    return sorted(
-        n
-        for n in new
-        if shm.unit_of(n) not in held
-        and not any(shm.lock_is_held(shm.SHM_DIR / (shm.unit_of(n) + s)) for s in shm.LOCK_SUFFIXES)
-        and (shm.SHM_DIR / n).exists()
-    )
+class RunShm:
+    """The shared memory of one run's processes (run_all and its children), watched while it
+    runs (:class:`hygiene.ShmLedger` with the run as its root)."""
+
+    def __init__(self, env: dict) -> None:
+        self._env = env
+        self.ledger: ShmLedger | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    def watch(self, pid: int) -> None:
+        self.ledger = ShmLedger(int(self._env["ROS_DOMAIN_ID"]), root_pid=pid)
+        self._thread = threading.Thread(target=self._loop, daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        while not self._stop.wait(0.2):
+            self.ledger.watch()
+
+    def left(self) -> list[str]:
+        """The run's entries still there that no live process holds or locks."""
+        self._stop.set()
+        self._thread.join()
+        ours = {n for n in self.ledger.ours() if (shm.SHM_DIR / n).exists()}
+        held = {shm.unit_of(n) for n in shm.holders()}
+        return sorted(
+            n
+            for n in ours
+            if shm.unit_of(n) not in held
+            and not any(
+                shm.lock_is_held(shm.SHM_DIR / (shm.unit_of(n) + s)) for s in shm.LOCK_SUFFIXES
+            )
+        )
 
 
 def _readable(record: Path) -> dict[str, int]:
@@ -90,18 +113,23 @@ def _states(record: Path) -> list:
 
 def _run(tmp_path: Path, env: dict, *args: str) -> tuple[subprocess.CompletedProcess, dict]:
     """One run; checks that nothing of it is left and that its recording is readable."""
-    before = shm.shm_entries()
-    done = subprocess.run(
-        _argv(env, tmp_path, "--quiet", *args),
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=RUN_TIMEOUT_S,
-        cwd=tmp_path,
-    )
+    watched = RunShm(env)
+    argv = _argv(env, tmp_path, "--quiet", *args)
+    with subprocess.Popen(
+        argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path
+    ) as proc:
+        watched.watch(proc.pid)
+        try:
+            stdout, stderr = proc.communicate(timeout=RUN_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, stderr = proc.communicate()
+            pytest.fail(f"run_all did not end in {RUN_TIMEOUT_S:g} s:\n{stdout}\n{stderr}")
+    done = subprocess.CompletedProcess(argv, proc.returncode, stdout, stderr)
     report = f"exit {done.returncode}\nstdout:\n{done.stdout}\nstderr:\n{done.stderr}"
     assert not _left_processes(tmp_path), "processes of the run left behind\n" + report
-    assert not _leftover_shm(before), f"shared memory left: {_leftover_shm(before)}\n" + report
+    left = watched.left()
+    assert not left, f"shared memory left: {left}\n" + report
     assert (tmp_path / "summary.json").exists(), report
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["exit_code"] == done.returncode, report
@@ -226,7 +254,7 @@ def test_a_scenario_the_guidance_rejects_is_not_flown(tmp_path, child_env, below
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
 def test_a_signal_mid_episode_ends_it_aborted_and_exits_2(tmp_path, child_env, signame):
-    before = shm.shm_entries()
+    watched = RunShm(child_env)
     proc = subprocess.Popen(
         _argv(child_env, tmp_path, "--mode", "realtime", "--scenario", "table2-1"),
         env=child_env,
@@ -235,6 +263,7 @@ def test_a_signal_mid_episode_ends_it_aborted_and_exits_2(tmp_path, child_env, s
         text=True,
         start_new_session=True,  # the signal for this run only, never for pytest's group
     )
+    watched.watch(proc.pid)
     lines: queue.Queue = queue.Queue()
     threading.Thread(target=lambda: [lines.put(x) for x in proc.stderr], daemon=True).start()
     try:
@@ -265,7 +294,7 @@ def test_a_signal_mid_episode_ends_it_aborted_and_exits_2(tmp_path, child_env, s
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=10)
     assert not _left_processes(tmp_path)
-    assert not _leftover_shm(before)
+    assert not watched.left()
     counts = _readable(tmp_path / "run.mcap")
     assert counts.get("/lander/state", 0) > 0
     from mcap_ros2.reader import read_ros2_messages
