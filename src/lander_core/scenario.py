@@ -19,7 +19,8 @@ key is checked, so a typo is an error naming it::
                                                 # "paper": the paper section's t_f_guidance_s
     terminal_descent: {gate_height_m, speed_m_s}  # optional: end straight down (problem.py)
     episode: {timeout_s, settle_window_s, settle_speed_m_s, max_tilt_deg, bounds_m: {min, max},
-              max_touchdown_speed_m_s}             # optional: a faster touchdown fails
+              max_touchdown_speed_m_s,             # optional: a faster touchdown fails
+              fly_min_landing_error: false}        # true: fly a plan that misses the target
     paper: {t_f_guidance_s, ...}                # the published figures of the input set
     plant: {dry_mass_scale: 1.0, thrust_scale: 1.0}  # the simulated vehicle vs the profile
 
@@ -147,6 +148,8 @@ class EpisodeLimits:
     bounds_max_m: np.ndarray
     #: a first foot contact faster than this fails the episode (HARD_LANDING); None: no limit
     max_touchdown_speed_m_s: float | None = None
+    #: fly a minimum-landing-error plan (the target out of reach) instead of ending NOT_FLOWN
+    fly_min_landing_error: bool = False
 
 
 @dataclass(frozen=True)
@@ -348,7 +351,7 @@ _SCENARIO_KEYS = {
 _STATE_KEYS = {"position_m", "velocity_m_s"}
 _EPISODE_KEYS = {
     "timeout_s", "settle_window_s", "settle_speed_m_s", "max_tilt_deg", "bounds_m",
-    "max_touchdown_speed_m_s",
+    "max_touchdown_speed_m_s", "fly_min_landing_error",
 }  # fmt: skip
 _BOUNDS_KEYS = {"min", "max"}
 
@@ -531,7 +534,13 @@ def _episode(data: dict[str, Any], w: str) -> EpisodeLimits:
             min_value=0.0,
             strict_min=True,
         ),  # fmt: skip
+        fly_min_landing_error=ep.get("fly_min_landing_error", False),
     )
+    if not isinstance(episode.fly_min_landing_error, bool):
+        raise ConfigError(
+            f"{we}.fly_min_landing_error: must be true or false, "
+            f"got {shown(episode.fly_min_landing_error)}"
+        )
     if np.any(episode.bounds_min_m >= episode.bounds_max_m):
         raise ConfigError(f"{we}.bounds_m: min must be below max on every axis")
     return episode

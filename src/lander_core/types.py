@@ -54,8 +54,14 @@ class Outcome(enum.IntEnum):
     OUT_OF_BOUNDS = 5
     TIMEOUT = 6
     NOT_SETTLED = 7  # touched down but never came to rest within the settle window
-    ABORTED = 8
+    ABORTED = 8  # ended from outside in flight (a reset, a node of the run stopped, interrupted)
     HARD_LANDING = 9  # first foot contact faster than episode.max_touchdown_speed_m_s
+    NOT_FLOWN = 10  # ended before release: no plan the scenario flies, or a node stopped
+    COMMANDS_LOST = 11  # in flight, no command arrived for the simulator's command_loss_s
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
 
 
 class GuidanceStatus(enum.IntEnum):
