@@ -8,9 +8,11 @@ Everything is computed from the episode's recorded series alone, in these steps:
 2. the flight window [release, measured t_f], where release is the first state in flight and
    measured t_f the time of the first state with a foot contact or phase TOUCHDOWN (the whole
    flight when the vehicle never touched down; t_f is then NaN);
-3. on the states of that window: the attitude error (quaternion distance to the upright
-   reference and the rotation angle of q_ref^-1 q in degrees) and the mass rate (differences of
-   state mass over differences of state ``t_s``);
+3. on the states of that window: the attitude error (quaternion distance to the attitude
+   reference q_ref and the rotation angle of q_ref^-1 q in degrees) and the mass rate
+   (differences of state mass over differences of state ``t_s``); q_ref at a state is the one
+   of the latest command computed from a state up to it (:func:`attitude_reference_at`):
+   upright for the paper's GNC and for recordings whose commands carry none;
 4. RMSEs of position, velocity, mass and mass rate against the time-indexed reference (the path
    interpolated at each state's ``t_s``; the headline fields) and against the KD-tree reference
    (the paper's way, found by the controller's own rule,
@@ -34,7 +36,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from lander_analysis import metrics, timing
-from lander_analysis.recording import EpisodeData, StateSeries, StatusRecord
+from lander_analysis.recording import CommandSeries, EpisodeData, StateSeries, StatusRecord
 from lander_core.types import GuidancePath, GuidanceStatus, Outcome, RunMode
 
 NAN = math.nan
@@ -265,12 +267,30 @@ def _flight_window(rep: EpisodeReport, s: StateSeries) -> _Flight:
     )
 
 
-def _attitude_and_mass_rate(rep: EpisodeReport, f: _Flight) -> None:
-    """Step 3: attitude error against the upright reference, and the flown mass rate."""
+def attitude_reference_at(commands: CommandSeries, state_tick: np.ndarray) -> np.ndarray:
+    """The attitude reference in force at each simulator tick ((N,) -> (N, 4)): the q_ref of the
+    latest command computed from a state of that tick or an earlier one; upright before the
+    first command and for commands that carry none."""
+    upright = np.tile(metrics.ATTITUDE_REFERENCE, (len(state_tick), 1))
+    q_ref = commands.attitude_ref
+    if q_ref is None or not len(commands) or not len(state_tick):
+        return upright
+    order = np.argsort(commands.state_tick, kind="stable")
+    ticks, q_ref = commands.state_tick[order], q_ref[order]
+    latest = np.searchsorted(ticks, state_tick, side="right") - 1
+    known = latest >= 0
+    upright[known] = q_ref[latest[known]]
+    return upright
+
+
+def _attitude_and_mass_rate(rep: EpisodeReport, f: _Flight, commands: CommandSeries) -> None:
+    """Step 3: attitude error against the controller's attitude reference, and the flown mass
+    rate."""
     q = f.q_world_body
-    f.attitude_distance = metrics.quaternion_distance(q)
-    f.attitude_error_deg = metrics.attitude_error_deg(q) if q.shape[0] else np.zeros(0)
-    # the attitude reference is upright whichever way the path point is found
+    q_ref = attitude_reference_at(commands, f.tick)
+    f.attitude_distance = metrics.quaternion_distance(q, q_ref)
+    f.attitude_error_deg = metrics.attitude_error_deg(q, q_ref) if q.shape[0] else np.zeros(0)
+    # the attitude reference is the controller's whichever way the path point is found
     rep.rmse_attitude = rep.rmse_attitude_kdtree = metrics.rmse(f.attitude_distance)
     rep.rmse_attitude_deg = rep.rmse_attitude_deg_kdtree = metrics.rmse(f.attitude_error_deg)
     f.t_mass_rate_s, f.mass_rate_kg_s = metrics.mass_rate(f.t_s, f.mass_kg)
@@ -408,13 +428,14 @@ def _whole(data: EpisodeData) -> WholeEpisode:
     s, a = data.states, data.applied
     flight = metrics.flight_mask(s.phase) & (s.t_s >= 0.0)
     q = s.q_world_body[flight]
+    q_ref = attitude_reference_at(data.commands, s.tick[flight])
     keep = a.tick >= 0
     return WholeEpisode(
         t_s=s.t_s[flight],
         pos_world_m=s.pos_world_m[flight],
         vel_world_m_s=s.vel_world_m_s[flight],
         mass_kg=s.mass_kg[flight],
-        attitude_error_deg=metrics.attitude_error_deg(q) if q.shape[0] else np.zeros(0),
+        attitude_error_deg=metrics.attitude_error_deg(q, q_ref) if q.shape[0] else np.zeros(0),
         applied_t_s=_episode_time(s, a.tick[keep], a.t_s[keep]),
         applied_upper_n=a.upper_n[keep],
         applied_lower_n=a.lower_n[keep],
@@ -462,7 +483,7 @@ def analyse_episode(data: EpisodeData, *, mcap: str = "") -> EpisodeAnalysis:
     _read_verdict(rep, data.status)
     _read_plan(rep, data.path, data.path_after_release)
     flight = _flight_window(rep, data.states)
-    _attitude_and_mass_rate(rep, flight)
+    _attitude_and_mass_rate(rep, flight, data.commands)
     ref = _tracking(rep, flight, data.path)
     ticks = _on_sim_ticks(rep, data, flight, ref)
     _correlations(rep, ticks.named)

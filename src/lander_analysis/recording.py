@@ -255,6 +255,7 @@ class CommandSeries:
     thrust_off: np.ndarray
     t_s: np.ndarray  # header stamp
     log_time_ns: np.ndarray
+    attitude_ref: np.ndarray | None = None  # (N, 4) q_ref of each command (None: upright)
 
     def __len__(self) -> int:
         return int(self.tick.shape[0])
@@ -272,6 +273,7 @@ class CommandSeries:
             thrust_off=np.array([m.thrust_off for _, m in items], dtype=bool),
             t_s=np.array([c.t_s for c in cmds], dtype=float),
             log_time_ns=np.array([t for t, _ in items], dtype=np.int64),
+            attitude_ref=np.array([c.attitude_ref for c in cmds], dtype=float).reshape(-1, 4),
         )
 
 

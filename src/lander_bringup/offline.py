@@ -67,6 +67,7 @@ class OfflineEpisode:
     guidance: GuidanceResult
     result: EpisodeResult | None
     states: list[VehicleState] = field(default_factory=list)
+    commands: list[ThrustCommand] = field(default_factory=list)  # computed, one per state
     residual_q_n: list[float] = field(default_factory=list)
     wall_time_s: float = 0.0
     not_flown: str = ""  # why the plan was not flown (lander_sim.outcome.release_refusal)
@@ -144,7 +145,7 @@ def fly(
     control: ControllerConfig | None = None,
     sim: SimConfig | None = None,
     planner: GuidancePlanner | None = None,
-    keep_states: bool = False,
+    keep_states: bool = False,  # also keep every state and computed command
     latency: LatencyModel | None = None,
     latency_seed: int = 0,
     episode: int = 1,
@@ -198,6 +199,7 @@ def fly(
                 out.residual_q_n.append(cmd.residual_q_n)
                 if keep_states:
                     out.states.append(state)
+                    out.commands.append(cmd)
             out.result = plant.outcome
     finally:
         plant.close()
@@ -257,6 +259,7 @@ def episode_data(steps: _Steps, episode: OfflineEpisode, profile: VehicleProfile
         thrust_off=np.zeros(n, dtype=bool),
         t_s=np.array([x.t_s for x in c]),
         log_time_ns=np.array(steps.wall_ns[:n], dtype=np.int64),
+        attitude_ref=np.array([x.attitude_ref for x in c]).reshape(-1, 4),
     )
     a = steps.applied
     applied = AppliedSeries(

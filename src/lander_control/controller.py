@@ -237,6 +237,7 @@ class LanderController:
             residual_q_n=residual,
             t_ref_s=ref.t_ref_s,
             t_s=float(t_s),
+            attitude_ref=(ATTITUDE_REFERENCE if attitude is None else attitude.q_world_body).copy(),
         )
 
     def _attitude_target(

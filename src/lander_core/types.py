@@ -105,6 +105,9 @@ class ThrustCommand:
     residual_q_n: float = 0.0  # allocation residual |Q| of paper eq. 31, N
     t_ref_s: float = 0.0  # reference time on the guidance path used for this command
     t_s: float = 0.0  # time stamp (simulation time)
+    #: attitude reference q_ref (x, y, z, w; world <- body) the command was computed for:
+    #: upright for the paper's GNC, body +Z along the commanded force for the improved one
+    attitude_ref: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
 
     @property
     def all_n(self) -> np.ndarray:

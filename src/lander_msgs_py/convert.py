@@ -108,6 +108,7 @@ def command_to_msg(
     msg.lower_n = np.asarray(cmd.lower_n, dtype=float)
     msg.residual_q_n = float(cmd.residual_q_n)
     msg.t_ref_s = float(cmd.t_ref_s)
+    msg.attitude_ref = np.asarray(cmd.attitude_ref, dtype=float)
     msg.thrust_off = bool(thrust_off)
     return msg
 

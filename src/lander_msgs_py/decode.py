@@ -76,7 +76,15 @@ def msg_to_command(msg) -> types.ThrustCommand:
         residual_q_n=float(msg.residual_q_n),
         t_ref_s=float(msg.t_ref_s),
         t_s=time_s(msg.header.stamp),
+        attitude_ref=attitude_reference(getattr(msg, "attitude_ref", None)),
     )
+
+
+def attitude_reference(q) -> np.ndarray:
+    """A command's recorded attitude reference; upright when the recording has none (made before
+    commands carried it) or holds zeros."""
+    q = np.zeros(4) if q is None else np.asarray(q, dtype=float).reshape(4)
+    return q / np.linalg.norm(q) if np.linalg.norm(q) > 0.0 else np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def msg_to_path(msg) -> types.GuidancePath:
