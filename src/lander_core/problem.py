@@ -386,12 +386,17 @@ class GuidanceProblem:
     #: the acceleration on arrival (the thrust is then ``target_accel - g``); None: free. Set by
     #: the guidance for the gate of a terminal descent (zero: hover), not read from files.
     target_accel_m_s2: np.ndarray | None = None
+    #: with ``max_lateral_jerk_m_s3``: the thrust acceleration whose horizontal part the first
+    #: node starts from (None: zero, released upright). Set by a re-plan in flight (the thrust
+    #: flown now), not read from files.
+    initial_thrust_accel_m_s2: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for key in _VECTOR_FIELDS:
             object.__setattr__(self, key, _vec3(getattr(self, key)))
-        if self.target_accel_m_s2 is not None:
-            object.__setattr__(self, "target_accel_m_s2", _vec3(self.target_accel_m_s2))
+        for key in ("target_accel_m_s2", "initial_thrust_accel_m_s2"):
+            if getattr(self, key) is not None:
+                object.__setattr__(self, key, _vec3(getattr(self, key)))
 
     @property
     def reserve_mass_kg(self) -> float:
@@ -412,11 +417,10 @@ class GuidanceProblem:
             gravity = gravity_error(self.gravity_m_s2)
             if gravity:
                 errors.append(f"gravity_m_s2: {gravity}")
-        accel = self.target_accel_m_s2
-        if accel is not None and (accel.shape != (3,) or not np.all(np.isfinite(accel))):
-            errors.append(
-                f"target_accel_m_s2: expected 3 finite numbers, got {shown(accel.tolist())}"
-            )
+        for key in ("target_accel_m_s2", "initial_thrust_accel_m_s2"):
+            accel = getattr(self, key)
+            if accel is not None and (accel.shape != (3,) or not np.all(np.isfinite(accel))):
+                errors.append(f"{key}: expected 3 finite numbers, got {shown(accel.tolist())}")
         errors += self.vehicle.errors()
         errors += self.constraints.errors()
         errors += self.discretisation.errors()

@@ -64,13 +64,16 @@ from typing import Protocol
 
 import numpy as np
 
+from lander_core.problem import ProblemError
 from lander_core.types import GuidancePath, GuidanceStatus
+from lander_guidance import flyable
 from lander_guidance.problem import Discretisation, GuidanceProblem
 from lander_guidance.search import (
     GuidanceOptions,
     GuidancePlanner,
     GuidanceResult,
     Probe,
+    _with_descent,
     boundary_conflict,
 )
 from lander_guidance.socp import (
@@ -249,12 +252,27 @@ class Replanner:
             )
         return self._guarded(state, t_go, search=True)
 
+    def search(
+        self, state: StateLike, t_go_s: float, thrust_accel_m_s2: np.ndarray | None = None
+    ) -> GuidanceResult:
+        """The short search around ``t_go_s`` to go from ``state``; ``thrust_accel_m_s2``: the
+        thrust acceleration flown now, whose horizontal part the plan starts from when the
+        problem bounds the lateral jerk (None: zero)."""
+        return self._guarded(state, t_go_s, search=True, thrust_accel_m_s2=thrust_accel_m_s2)
+
     # -- internals ------------------------------------------------------------------------
-    def _guarded(self, state: StateLike, t_go_s: float, search: bool) -> GuidanceResult:
+    def _guarded(
+        self, state: StateLike, t_go_s: float, search: bool, thrust_accel_m_s2=None
+    ) -> GuidanceResult:
         wall0 = time.perf_counter()
         run = None
         try:
             problem, note = self._problem_at(state, t_go_s)
+            if thrust_accel_m_s2 is not None and isinstance(problem, GuidanceProblem):
+                problem = replace(problem, initial_thrust_accel_m_s2=thrust_accel_m_s2)
+                errors = problem.validate()
+                if errors:
+                    problem = _invalid("; ".join(errors), wall0)
             if isinstance(problem, GuidanceResult):
                 result = problem
             else:
@@ -609,3 +627,126 @@ def _failure(sol: SocpSolution) -> GuidanceResult:
         GuidanceStatus.ERROR, f"solver failure at t_go = {sol.t_f_s:.3f} s: {sol.note}",
         solver=sol.solver, solver_note=sol.note,
     )  # fmt: skip
+
+
+# -- serving release plans and re-plans ------------------------------------------------------
+
+#: Re-planners kept between requests, one per release problem (the least recently used goes).
+MAX_REPLANNERS = 4
+#: A re-plan needs at least this much time before the gate of the terminal descent (or the
+#: landing, without one), s: closer than that the last path and the descent fly the rest.
+MIN_TIME_TO_GATE_S = 0.5
+
+
+@dataclass
+class Served:
+    """One answer of a :class:`PathService`: the result, and the CPU it took."""
+
+    result: GuidanceResult
+    cpu_time_s: float  # process CPU time of the request (time.process_time)
+    replan: bool
+
+
+def release_key(problem: GuidanceProblem) -> str:
+    """What identifies the landing a problem belongs to, whatever state it starts from: the
+    vehicle, target, constraints, descent, discretisation and gravity (the initial state and
+    the time of flight left out)."""
+    parts = (
+        problem.vehicle, problem.target_pos_m.tolist(), problem.target_vel_m_s.tolist(),
+        problem.constraints, problem.discretisation, problem.gravity_m_s2.tolist(),
+        problem.terminal_descent,
+        None if problem.target_accel_m_s2 is None else problem.target_accel_m_s2.tolist(),
+    )  # fmt: skip
+    return repr(parts)
+
+
+class PathService:
+    """The guidance's answers: release plans by the reference planner (:class:`GuidancePlanner`,
+    time-of-flight search) and re-plans by a :class:`Replanner` of the same landing (warm, short
+    search over the time to go), each with its process CPU time. Pure: the guidance node and the
+    offline runner both serve through it, so the two re-plan alike.
+
+    A re-plan of a problem with a terminal descent re-plans to the gate (the SOCP part, with the
+    plan's thrust bounds) and appends the same descent; no re-plan is served with less than
+    :data:`MIN_TIME_TO_GATE_S` left before the gate.
+    """
+
+    def __init__(
+        self, planner: GuidancePlanner | None = None, options: ReplanOptions | None = None
+    ) -> None:
+        self.planner = planner or GuidancePlanner()
+        self.options = options or ReplanOptions()
+        self._replanners: dict[str, Replanner] = {}
+
+    def plan(self, problem: GuidanceProblem, *, prepare_replan: bool = False) -> Served:
+        """The release plan; with ``prepare_replan`` also set up the re-planner of its landing
+        (SOCP builds and solver setups, counted in this request's CPU) so no re-plan pays for
+        them."""
+        cpu0 = time.process_time()
+        result = self.planner.plan(problem)
+        if prepare_replan and result.ok:
+            try:
+                self._replanner(problem).prepare(float(result.t_f_s))
+            except Exception:  # noqa: BLE001 - a failed warm-up leaves re-plans to build late
+                pass
+        return Served(result, time.process_time() - cpu0, replan=False)
+
+    def replan(
+        self,
+        problem: GuidanceProblem,
+        state: StateLike,
+        time_to_go_s: float,
+        thrust_accel_m_s2: np.ndarray | None = None,
+    ) -> Served:
+        """A re-plan of ``problem``'s landing from ``state`` (``problem``'s initial state is not
+        used), searching around ``time_to_go_s``, the time left on the path in force (its
+        terminal descent included), starting from the thrust acceleration ``thrust_accel_m_s2``
+        flown now where the lateral jerk is bounded. Never raises."""
+        cpu0 = time.process_time()
+        wall0 = time.perf_counter()
+        try:
+            result = self._replan(problem, state, time_to_go_s, thrust_accel_m_s2, wall0)
+        except Exception as exc:  # noqa: BLE001 - a re-plan reports, never raises
+            result = GuidanceResult(
+                GuidanceStatus.ERROR, f"internal error: {type(exc).__name__}: {exc}"
+            )
+        result.solve_time_s = time.perf_counter() - wall0
+        return Served(result, time.process_time() - cpu0, replan=True)
+
+    def _replan(
+        self, problem, state: StateLike, time_to_go_s: float, thrust_accel_m_s2, wall0: float
+    ) -> GuidanceResult:
+        if not _is_number(time_to_go_s) or not math.isfinite(time_to_go_s):
+            return _invalid(f"time_to_go_s: must be a finite number, got {time_to_go_s!r}", wall0)
+        descent = problem.terminal_descent
+        t_gate = float(time_to_go_s) - (descent.duration_s if descent is not None else 0.0)
+        if t_gate < MIN_TIME_TO_GATE_S:
+            return _invalid(
+                f"time_to_go_s: {time_to_go_s:g} s leaves {t_gate:.3f} s before the "
+                f"{'gate of the terminal descent' if descent is not None else 'landing'}; a "
+                f"re-plan needs at least {MIN_TIME_TO_GATE_S:g} s",
+                wall0,
+            )
+        try:
+            replanner = self._replanner(problem)
+        except (ValueError, ProblemError) as exc:
+            return _invalid(f"problem: {exc}", wall0)
+        result = replanner.search(state, t_gate, thrust_accel_m_s2)
+        return _with_descent(result, problem)
+
+    def _replanner(self, problem: GuidanceProblem) -> Replanner:
+        """The re-planner of ``problem``'s landing (made once; raises ValueError or
+        ProblemError naming the field for a problem that cannot be re-planned)."""
+        key = release_key(problem)
+        replanner = self._replanners.pop(key, None)
+        if replanner is None:
+            errors = problem.validate()
+            if errors:
+                raise ValueError("; ".join(errors))
+            replanner = Replanner(
+                flyable.socp_problem(replace(problem, time_of_flight_s=None)), self.options
+            )
+        self._replanners[key] = replanner  # most recently used last
+        while len(self._replanners) > MAX_REPLANNERS:
+            self._replanners.pop(next(iter(self._replanners)))
+        return replanner

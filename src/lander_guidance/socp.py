@@ -55,7 +55,8 @@ so the cone holds along the whole path, not only at the nodes.
 Lateral thrust rate. The thrust acceleration's part across ``n`` changes by at most
 ``j dt`` between nodes (``||P (u[k+1] - u[k])|| <= j t_f h``, ``P = I - n n^T`` a parameter, so
 the build stays DPP) and is zero at the first and last node: a vehicle that steers by tilting its
-main thrust turns at a bounded rate, and is released and lands upright. Lossless
+main thrust turns at a bounded rate, and is released and lands upright (a re-plan in flight
+starts instead from the lateral thrust flown then, ``problem.initial_thrust_accel_m_s2``). Lossless
 convexification is not proven with this constraint; the lossless gap of every solution is checked
 as for the others.
 
@@ -320,13 +321,15 @@ class LandingSocp:
             par["cos_tilt_mu2"] = cp.Parameter(n, nonneg=True, name="cos_tilt_mu2")
             cons.append(u @ par["n_up"] >= cp.multiply(par["cos_tilt_mu2"], k))
         if "max_lateral_jerk" in self.optional:
-            # lateral part of u: rate-limited between nodes, zero at both ends
+            # lateral part of u: rate-limited between nodes, zero at the end and at the start
+            # (a re-plan in flight: the lateral thrust flown now)
             par["lateral"] = cp.Parameter((3, 3), name="lateral")  # I - n n^T
             par["du_lat"] = cp.Parameter(nonneg=True, name="du_lat")  # j t_f h / a_ref
+            par["u_lat0"] = cp.Parameter(3, name="u_lat0")  # P u_0 / a_ref
             u_lat = u @ par["lateral"]
             cons += [
                 cp.norm(u_lat[1:] - u_lat[:-1], 2, axis=1) <= par["du_lat"],
-                u_lat[0] == 0.0,
+                u_lat[0] == par["u_lat0"],
                 u_lat[n - 1] == 0.0,
             ]
         if "target_accel" in self.optional:
@@ -408,6 +411,8 @@ class LandingSocp:
             up = thrust_up_direction(problem)
             p["lateral"] = np.eye(3) - np.outer(up, up)
             p["du_lat"] = cons.max_lateral_jerk_m_s3 * t_f_s / (n - 1) / a
+            u0 = problem.initial_thrust_accel_m_s2
+            p["u_lat0"] = np.zeros(3) if u0 is None else p["lateral"] @ u0 / a
         if "target_accel" in self.optional:
             p["u_end"] = (problem.target_accel_m_s2 - problem.gravity_m_s2) / a
         if self.objective is Objective.MIN_FUEL_WITHIN_MISS:

@@ -28,3 +28,5 @@ builtin_interfaces/Time handled_until   # every tick due at or before this time 
 builtin_interfaces/Time next_due        # when the next tick is due
 uint32 requests_sent                    # guidance requests sent in this episode
 uint32 requests_answered                # of those, answered (successfully or not)
+uint32 replans                          # re-plans that took over in this episode
+uint32 replans_failed                   # re-plans that failed, came late or were refused (path kept)

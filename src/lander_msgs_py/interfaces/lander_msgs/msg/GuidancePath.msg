@@ -1,4 +1,5 @@
-# A planned centre-of-mass path, latched on /lander/guidance/path and returned by PlanPath.
+# A planned centre-of-mass path, latched on /lander/guidance/path and returned by PlanPath
+# (every path served, re-plans included; ThrustCommand.path_id names the one followed).
 # World frame, Z up. Arrays are flat: N nodes, and (N x 3) arrays stored row by row
 # (x0, y0, z0, x1, y1, z1, ...). The dynamics are r_ddot = u + gravity.
 
@@ -20,3 +21,8 @@ float64[] velocity_m_s              # (N x 3) m/s
 float64[] accel_thrust_m_s2         # (N x 3) thrust acceleration u = F / m, m/s^2
 float64[] mass_kg                   # (N) planned mass, kg
 float64[] sigma_m_s2                # (N) convexification slack (>= |u|), m/s^2
+uint32 path_id                      # number of this path at the guidance node (1, 2, ...; 0: none)
+uint32 episode                      # the requesting client's episode (0: not given)
+float64 start_time_s                # episode time of t_s[0], s (a re-plan starts in flight)
+bool replan                         # a re-plan from a state in flight (false: a release plan)
+float64 cpu_time_s                  # CPU time of the guidance process on this plan, s

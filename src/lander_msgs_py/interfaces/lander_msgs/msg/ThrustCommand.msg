@@ -11,3 +11,4 @@ float64[4] lower_n      # requested lower thrusts (along xi_i), N, before the pl
 float64 residual_q_n    # allocation residual |Q| of paper eq. 31 after clipping, N
 float64 t_ref_s         # time on the guidance path of the reference used, s
 bool thrust_off         # true when the controller has no path or no fresh state (all thrusts 0)
+uint32 path_id          # GuidancePath.path_id of the path followed (0: none)
