@@ -20,6 +20,9 @@ control:                              # parameters of config/nodes/control.yaml
   allocation_method: miqp             # propellant + eq. 31 residual over the plant's on/off set
   miqp_fuel_weight: 0.001             # trims below ~0.25 kN of lateral force by attitude, not by
                                       # four upper thrusters lit at their minimum
+  replan_hz: 2.0                      # re-plan from the current state twice a second ...
+  replan_error_m: 0.5                 # ... and whenever the position error passes 0.5 m
+                                      # (README, "Re-planning"; --replan-hz 0 turns it off)
 guidance:                             # plan options, set on every scenario flown
   constraints:
     max_thrust_tilt_deg: attitude_limit   # thrust pointing within the controller's tilt limit

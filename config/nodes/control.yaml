@@ -45,3 +45,16 @@
     # the median command age of the last delay_window_ticks commands flown before computing
     delay_compensation: false
     delay_window_ticks: 30
+    # in-flight re-planning (lander_control.replanning; not in the paper): ask the guidance for a
+    # new path from the current state at replan_hz (0: no re-planning at all) and, with it on,
+    # when the position error passes replan_error_m (0: never), at most once per
+    # replan_min_interval_s; an answer later than replan_deadline_s (episode time since the state
+    # it started from) or a failed one keeps the path in force and is counted; a new path takes
+    # over blended in over replan_blend_s; no re-plan once less than replan_gate_margin_s is
+    # left before the gate of the terminal descent (the landing, without one)
+    replan_hz: 0.0
+    replan_error_m: 0.0
+    replan_min_interval_s: 0.25
+    replan_deadline_s: 0.25
+    replan_blend_s: 0.3
+    replan_gate_margin_s: 1.0

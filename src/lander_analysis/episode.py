@@ -13,7 +13,12 @@ Everything is computed from the episode's recorded series alone, in these steps:
 4. RMSEs of position, velocity, mass and mass rate against the time-indexed reference (the path
    interpolated at each state's ``t_s``; the headline fields) and against the KD-tree reference
    (the paper's way, found by the controller's own rule,
-   :func:`lander_analysis.metrics.kdtree_reference`; fields ending in ``_kdtree``);
+   :func:`lander_analysis.metrics.kdtree_reference`; fields ending in ``_kdtree``). The
+   reference is the episode's first plan; with re-planning in flight the position and velocity
+   RMSEs are also taken against the path in force (the path the command computed from each
+   state followed, at the state's time on that path's clock; fields ending in ``_in_force``,
+   equal to the first plan's when nothing was re-planned), and the re-plans are counted with
+   the guidance's CPU per re-plan;
 5. on the simulator's ticks (the applied-thrust stream, sim ticks up to the touchdown tick): the
    scheduling series T, |Q| of the command applied at each tick, the attitude error and the
    mass-rate ratio m_dot / m_dot_ref (time-indexed);
@@ -96,6 +101,15 @@ class EpisodeReport:
     clock_deadline_misses: int | None = None  # fast mode: clock moved on at the deadline
     effective_rate: float = NAN  # simulated s per wall s over the flight
     sim_lateness_s: float = NAN  # realtime: wall minus simulated time over the flight
+    #: in-flight re-planning: RMSEs against the path in force (the first plan's without
+    #: re-plans), re-plans that took over and that did not (None: not recorded), guidance CPU
+    rmse_position_m_in_force: float = NAN
+    rmse_velocity_m_s_in_force: float = NAN
+    replans: int | None = None
+    replans_failed: int | None = None
+    replan_cpu_mean_ms: float = NAN
+    replan_cpu_max_ms: float = NAN
+    replan_t_s: list[float] = field(default_factory=list)  # episode times a new path took over
     figure: str = ""
     notes: list[str] = field(default_factory=list)
 
@@ -136,6 +150,7 @@ class EpisodeSeries:
     path_pos_m: np.ndarray | None
     t_f_measured_s: float
     whole: WholeEpisode | None = None
+    replan_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))  # a new path took over
 
 
 @dataclass
@@ -296,6 +311,37 @@ def _tracking(rep: EpisodeReport, f: _Flight, path: GuidancePath | None) -> _Ref
     return ref
 
 
+def _in_force(rep: EpisodeReport, data: EpisodeData, f: _Flight) -> None:
+    """Step 4b: the RMSEs against the path in force, and the re-plans."""
+    rep.replans, rep.replans_failed = data.replans, data.replans_failed
+    cpu = np.asarray(data.replan_cpu_s, dtype=float)
+    if cpu.size:
+        rep.replan_cpu_mean_ms = float(np.mean(cpu)) * 1e3
+        rep.replan_cpu_max_ms = float(np.max(cpu)) * 1e3
+    c = data.commands
+    served = data.paths_in_force
+    if not served or not len(c) or not f.t_s.size:
+        return
+    ids = metrics.latest_at(f.tick, c.state_tick, c.path_id)  # the command of each state
+    first = min(served)
+    ids = np.where(np.isfinite(ids) & np.isin(ids, list(served)), ids, first).astype(np.int64)
+    pos_ref = np.full_like(f.pos_world_m, np.nan)
+    vel_ref = np.full_like(f.vel_world_m_s, np.nan)
+    for path_id in np.unique(ids):
+        item = served[int(path_id)]
+        rows = ids == path_id
+        t_local = f.t_s[rows] - item.start_s
+        pos_ref[rows] = metrics.interpolate(item.path.t_s, item.path.pos_world_m, t_local)
+        vel_ref[rows] = metrics.interpolate(item.path.t_s, item.path.vel_world_m_s, t_local)
+    rep.rmse_position_m_in_force = metrics.rmse(f.pos_world_m - pos_ref)
+    rep.rmse_velocity_m_s_in_force = metrics.rmse(f.vel_world_m_s - vel_ref)
+    switch = np.flatnonzero(np.diff(c.path_id) != 0) + 1
+    switch = switch[(c.path_id[switch] > 0) & (c.path_id[switch - 1] > 0)]  # release excluded
+    rep.replan_t_s = [float(x) for x in np.interp(
+        c.state_tick[switch], data.states.tick, data.states.t_s
+    )] if len(data.states) else []  # fmt: skip
+
+
 def _on_sim_ticks(rep: EpisodeReport, data: EpisodeData, f: _Flight, ref: _Reference) -> _Ticks:
     """Step 5: the series of the correlations, one value per applied simulator tick."""
     a = data.applied
@@ -453,7 +499,10 @@ def analyse_episode(data: EpisodeData, *, mcap: str = "") -> EpisodeAnalysis:
     flight = _flight_window(rep, data.states)
     _attitude_and_mass_rate(rep, flight)
     ref = _tracking(rep, flight, data.path)
+    _in_force(rep, data, flight)
     ticks = _on_sim_ticks(rep, data, flight, ref)
     _correlations(rep, ticks.named)
     _scheduling(rep, data, flight, ticks)
-    return EpisodeAnalysis(rep, _series(data, flight, ref, ticks))
+    series = _series(data, flight, ref, ticks)
+    series.replan_t_s = np.asarray(rep.replan_t_s, dtype=float)
+    return EpisodeAnalysis(rep, series)

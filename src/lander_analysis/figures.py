@@ -6,6 +6,7 @@ simCnt/ctrlCnt with the scheduling series T (one lane per value), |Q|, and the 3
 the plan; below them the command age of every step and its distribution
 (:mod:`lander_analysis.timing`). Time axes run from release to the end of the episode (past
 touchdown, marked by a dotted line), so what happens after touchdown shows; the plan is dashed.
+Each in-flight re-plan that took over is a thin violet vertical line in every time panel.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ COLOURS = ("tab:red", "tab:green", "tab:blue")
 #: How the plan and the touchdown are drawn in every time panel.
 PLAN_STYLE = {"ls": "--", "lw": 0.9}
 TOUCHDOWN_STYLE = {"color": "0.35", "lw": 0.9, "ls": ":"}
+REPLAN_STYLE = {"color": "tab:purple", "lw": 0.6, "alpha": 0.6}
 LEGEND = {"fontsize": 7, "loc": "best"}
 
 
@@ -44,6 +46,8 @@ def _time_axis(ax, s: EpisodeSeries) -> None:
         ax.set_xlim(0.0, end)
     if np.isfinite(s.t_f_measured_s):
         ax.axvline(s.t_f_measured_s, **TOUCHDOWN_STYLE)
+    for t in s.replan_t_s:
+        ax.axvline(t, **REPLAN_STYLE)
     ax.set_xlabel("t (s)")
 
 
@@ -212,6 +216,7 @@ def episode_figure(analysis: EpisodeAnalysis, out: str | Path) -> Path:
         + (f" ({r.reason})" if r.reason else "")
         + f"; t_f guidance {r.t_f_guidance_s:.2f} s, "
         f"measured {r.t_f_measured_s:.2f} s"
+        + (f"; {len(r.replan_t_s)} re-plans (violet lines)" if r.replan_t_s else "")
     )
     fig.savefig(out)
     plt.close(fig)

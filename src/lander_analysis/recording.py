@@ -255,6 +255,13 @@ class CommandSeries:
     thrust_off: np.ndarray
     t_s: np.ndarray  # header stamp
     log_time_ns: np.ndarray
+    #: GuidancePath.path_id of the path each command followed (0: none, or recorded before
+    #: commands named it)
+    path_id: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.path_id is None:
+            self.path_id = np.zeros(self.tick.shape, dtype=np.int64)
 
     def __len__(self) -> int:
         return int(self.tick.shape[0])
@@ -272,6 +279,7 @@ class CommandSeries:
             thrust_off=np.array([m.thrust_off for _, m in items], dtype=bool),
             t_s=np.array([c.t_s for c in cmds], dtype=float),
             log_time_ns=np.array([t for t, _ in items], dtype=np.int64),
+            path_id=np.array([int(getattr(m, "path_id", 0)) for _, m in items], dtype=np.int64),
         )
 
 
@@ -318,6 +326,8 @@ class TimingSeries:
     skipped: np.ndarray
     t_s: np.ndarray  # header stamp: the controller's clock
     log_time_ns: np.ndarray
+    replans: np.ndarray | None = None  # re-plans that took over so far in the episode
+    replans_failed: np.ndarray | None = None  # re-plans failed, late or refused so far
 
     def __len__(self) -> int:
         return int(self.event.shape[0])
@@ -335,7 +345,24 @@ class TimingSeries:
             skipped=np.array([m.skipped for _, m in items], dtype=np.int64),
             t_s=np.array([decode.time_s(m.header.stamp) for _, m in items], dtype=float),
             log_time_ns=np.array([t for t, _ in items], dtype=np.int64),
+            replans=np.array([int(getattr(m, "replans", 0)) for _, m in items], dtype=np.int64),
+            replans_failed=np.array(
+                [int(getattr(m, "replans_failed", 0)) for _, m in items], dtype=np.int64
+            ),
         )
+
+
+@dataclass(frozen=True)
+class ServedPath:
+    """A path the guidance served (a release plan or a re-plan), as recorded."""
+
+    path_id: int  # 0: recorded before paths were numbered
+    episode: int  # the requesting client's episode (0: not given)
+    start_s: float  # episode time of the path's t_s[0]
+    replan: bool
+    cpu_time_s: float  # CPU time of the guidance process on it (0: not recorded)
+    path: types.GuidancePath
+    log_time_ns: int = 0
 
 
 @dataclass(frozen=True)
@@ -390,6 +417,14 @@ class EpisodeData:
     release_log_time_ns: int | None  # log time of the first state in flight
     path_after_release: bool = False  # the path was received only after the release
     timing: TimingSeries = field(default_factory=lambda: TimingSeries.from_messages([]))
+    #: the paths served for this episode that commands followed, by path id (the release plan
+    #: and the re-plans that took over; empty when commands name no path)
+    paths_in_force: dict[int, ServedPath] = field(default_factory=dict)
+    #: re-plans that took over and that failed or came late (None: not recorded)
+    replans: int | None = None
+    replans_failed: int | None = None
+    #: CPU time of the guidance process on each re-plan served for this episode, s
+    replan_cpu_s: list[float] = field(default_factory=list)
 
 
 @dataclass
@@ -440,11 +475,26 @@ def read_recording(path: str | Path) -> Recording:
         bad[topic] += len(items) - len(kept)
         decoded[topic] = kept
     paths: list[tuple[int, types.GuidancePath]] = []
+    served: list[ServedPath] = []
     for log_ns, m in decoded.get(topics.PATH.name, []):
         try:
-            paths.append((log_ns, decode.msg_to_path(m)))
+            path = decode.msg_to_path(m)
         except Exception:  # noqa: BLE001 - a malformed path is no reference
             bad[topics.PATH.name] += 1  # its episode reports no path
+            continue
+        item = ServedPath(
+            path_id=int(getattr(m, "path_id", 0)),
+            episode=int(getattr(m, "episode", 0)),
+            start_s=float(getattr(m, "start_time_s", 0.0)),
+            replan=bool(getattr(m, "replan", False)),
+            cpu_time_s=float(getattr(m, "cpu_time_s", 0.0)),
+            path=path,
+            log_time_ns=log_ns,
+        )
+        served.append(item)
+        if not item.replan:  # a re-plan is never an episode's first plan
+            paths.append((log_ns, path))
+    by_id = {p.path_id: p for p in served if p.path_id > 0}
     states = _by_episode(decoded.get(topics.STATE.name, []))
     commands = _by_episode(decoded.get(topics.COMMAND.name, []))
     applied = _by_episode(decoded.get(topics.APPLIED.name, []))
@@ -476,16 +526,25 @@ def read_recording(path: str | Path) -> Recording:
             elif after:
                 chosen, late = after[0], True
         status_items = statuses.get(number, [])
+        cmds = CommandSeries.from_messages(commands.get(number, []))
+        tm = TimingSeries.from_messages(timing.get(number, []))
+        in_force = {int(i): by_id[int(i)] for i in np.unique(cmds.path_id) if int(i) in by_id}
         episodes[number] = EpisodeData(
             episode=number,
             states=series,
-            commands=CommandSeries.from_messages(commands.get(number, [])),
+            commands=cmds,
             applied=AppliedSeries.from_messages(applied.get(number, [])),
             path=chosen,
             status=StatusRecord.from_message(status_items[-1][1]) if status_items else None,
             release_log_time_ns=release_ns,
             path_after_release=late,
-            timing=TimingSeries.from_messages(timing.get(number, [])),
+            timing=tm,
+            paths_in_force=in_force,
+            replans=int(tm.replans[-1]) if len(tm) and tm.replans is not None else None,
+            replans_failed=(
+                int(tm.replans_failed[-1]) if len(tm) and tm.replans_failed is not None else None
+            ),
+            replan_cpu_s=[p.cpu_time_s for p in served if p.replan and p.episode == number],
         )
     return Recording(
         Path(path),

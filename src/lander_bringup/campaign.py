@@ -78,7 +78,14 @@ EXTRA = (
     "touchdown_horizontal_speed_m_s",
     "touchdown_tilt_deg",
     "max_tilt_in_flight_deg",
+    "replans",
+    "replans_failed",
+    "replan_cpu_mean_ms",
+    "rmse_position_m_in_force",
+    "rmse_velocity_m_s_in_force",
 )
+#: Worst episode of a set (the landing targets hold for every episode): row key ``KEY_max``.
+WORST = ("miss_distance_m", "touchdown_speed_m_s", "replan_cpu_max_ms")
 #: Scheduling figures summed over a set's episodes (means: ``TIMING_MEANS``).
 TIMING_SUMS = ("deadline_misses", "clock_deadline_misses", "stale_ticks")
 TIMING_MEANS = ("effective_rate", "sim_lateness_s")
@@ -198,6 +205,8 @@ def run_set(name: str, args, out: Path, domain_id: int, progress: Progress) -> d
     if not getattr(args, "bridge", False):
         argv.append("--no-bridge")
     argv += ["--tof", args.tof, "--latency-seed", str(args.latency_seed)]
+    if args.replan_hz is not None:
+        argv += ["--replan-hz", str(args.replan_hz)]
     if args.free_clock:
         argv.append("--free-clock")
     env = rosenv.child_env(domain_id=domain_id, log_dir=out / "logs" / name / "ros")
@@ -240,6 +249,9 @@ def aggregate(results: list[dict]) -> list[dict]:
             row[key] = _mean(e.get(key) for e in eps)
         for key in EXTRA + TIMING_MEANS:
             row[key] = _mean(e.get(key) for e in eps)
+        for key in WORST:
+            known = [e[key] for e in eps if e.get(key) is not None and math.isfinite(e[key])]
+            row[f"{key}_max"] = max(known) if known else math.nan
         for key in TIMING_SUMS:
             known = [e.get(key) for e in eps if e.get(key) is not None]
             row[key] = sum(known) if known else None
@@ -312,6 +324,7 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
             f"{_cell(r['touchdown_speed_m_s'], '.3f')} | {_cell(r['miss_distance_m'], '.3f')} |"
         )
     lines += touchdown
+    lines += replan_table(rows)
     lines += ["", "Scheduling (over all the set's steps from release to touchdown):", ""]
     lines += timing_table(rows)
     (out / "table2.md").write_text("\n".join(lines) + "\n")
@@ -562,6 +575,30 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if progress.landed == progress.total else 1
 
 
+def replan_table(rows: list[dict]) -> list[str]:
+    """In-flight re-planning per input set: re-plans used and not used, the guidance's CPU per
+    re-plan, the position RMSE against the path in force and against the first plan, and the
+    worst touchdown of the set."""
+    lines = [
+        "",
+        "Re-planning (mean per episode; worst episode of the set where it says max):",
+        "",
+        "| input set | re-plans | failed or late | guidance CPU per re-plan mean / max (ms) "
+        "| RMSE r vs path in force / first plan (m) | miss max (m) | touchdown speed max (m/s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['input_set']} | {_cell(r['replans'], '.1f')} | "
+            f"{_cell(r['replans_failed'], '.1f')} | {_cell(r['replan_cpu_mean_ms'], '.1f')} / "
+            f"{_cell(r['replan_cpu_max_ms_max'], '.1f')} | "
+            f"{_cell(r['rmse_position_m_in_force'], '.3f')} / {_cell(r['rmse_position_m'], '.3f')}"
+            f" | {_cell(r['miss_distance_m_max'], '.3f')} | "
+            f"{_cell(r['touchdown_speed_m_s_max'], '.3f')} |"
+        )
+    return lines
+
+
 def _gnc_words(args, profile: str) -> str:
     """``gnc NAME, allocation A, reference R, attitude T``: what the controller flies, the GNC's
     choices with --allocation and --reference over them (profile: its name or path)."""
@@ -572,10 +609,17 @@ def _gnc_words(args, profile: str) -> str:
         overrides["allocation_method"] = args.allocation
     if args.reference:
         overrides["reference_mode"] = args.reference
+    if getattr(args, "replan_hz", None) is not None:
+        overrides["replan_hz"] = float(args.replan_hz)
     config = gnc.controller_config(load_profile(profile).name, overrides)
+    replan = "no re-planning"
+    if config.replan_hz > 0.0:
+        replan = f"re-plan {config.replan_hz:g} Hz" + (
+            f" and at {config.replan_error_m:g} m error" if config.replan_error_m > 0.0 else ""
+        )
     return (
         f"gnc {gnc.name}, allocation {config.allocation_method.value}, reference "
-        f"{config.reference_mode.value}, attitude {config.attitude_reference.value}"
+        f"{config.reference_mode.value}, attitude {config.attitude_reference.value}, {replan}"
     )
 
 

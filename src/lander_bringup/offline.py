@@ -32,11 +32,13 @@ from lander_control.config import ControllerConfig, load_control_config
 from lander_control.controller import LanderController
 from lander_control.delay import DelayCompensator
 from lander_control.gnc import DEFAULT_GNC, load_gnc
+from lander_control.replanning import ReplanScheduler, ReplanSettings, Verdict
 from lander_core.latency import DelayLine, LatencyModel
 from lander_core.profile import DEFAULT_PROFILE, VehicleProfile, load_profile
 from lander_core.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 from lander_core.types import FlightPhase, ThrustCommand, VehicleState
 from lander_core.validate import ConfigError
+from lander_guidance.replan import FlightState, PathService
 from lander_guidance.search import GuidancePlanner, GuidanceResult
 from lander_sim.config import SimConfig
 from lander_sim.outcome import EpisodeResult
@@ -46,7 +48,8 @@ from lander_sim.plant import LanderPlant
 ANALYSIS_KEYS = (
     "t_f_measured_s", "rmse_position_m", "rmse_velocity_m_s", "rmse_attitude", "rmse_mass_kg",
     "rmse_position_m_kdtree", "command_age_p50_ticks", "command_age_p95_ticks",
-    "command_age_max_ticks", "command_age_histogram",
+    "command_age_max_ticks", "command_age_histogram", "rmse_position_m_in_force",
+    "rmse_velocity_m_s_in_force", "replan_cpu_mean_ms", "replan_cpu_max_ms", "replan_t_s",
 )  # fmt: skip
 
 
@@ -60,6 +63,7 @@ class _Steps:
     commands: list[ThrustCommand] = field(default_factory=list)  # computed, tick = step + 1
     flown: list[ThrustCommand] = field(default_factory=list)  # requested thrusts flown
     applied: list[ThrustCommand] = field(default_factory=list)  # after the clip rule
+    path_ids: list[int] = field(default_factory=list)  # path each command followed
 
 
 @dataclass
@@ -71,6 +75,12 @@ class OfflineEpisode:
     wall_time_s: float = 0.0
     report: object | None = None  # lander_analysis.episode.EpisodeReport (analyse=True)
     series: object | None = None  # lander_analysis.episode.EpisodeSeries (analyse=True)
+    #: in-flight re-planning: the paths that took over (id, start time, path, CPU s), the
+    #: re-plans not used (failed or late), the CPU of every re-plan served, s
+    replanned: list[tuple[int, float, object, float]] = field(default_factory=list)
+    replans_failed: int = 0
+    replan_cpu_s: list[float] = field(default_factory=list)
+    gate_closed_s: float = math.nan  # episode time re-planning stopped at the gate (NaN: never)
 
     def summary_row(self) -> dict:
         """The episode as a row of :func:`lander_bringup.summary.print_summary` (the figures of
@@ -110,6 +120,8 @@ class OfflineEpisode:
                 max_tilt_deg=r.max_tilt_deg,
                 max_tilt_in_flight_deg=r.max_tilt_in_flight_deg,
             )
+        out["replans"] = len(self.replanned)
+        out["replans_failed"] = self.replans_failed
         if self.residual_q_n:
             out["residual_q_mean_n"] = float(sum(self.residual_q_n) / len(self.residual_q_n))
         if self.report is not None:
@@ -134,6 +146,53 @@ def plan_for(
     return (planner or GuidancePlanner()).plan(problem)
 
 
+class _Replanning:
+    """The controller node's re-planning, in-process: the same scheduler decides, the same
+    guidance service (:class:`lander_guidance.replan.PathService`) answers, at once, as in
+    lockstep (where the controller answers the state a re-plan started from once the new path
+    is in)."""
+
+    def __init__(self, scenario, profile, state, controller, service: PathService) -> None:
+        self.problem = scenario.guidance_problem(
+            profile, initial_pos_m=state.pos_world_m, initial_vel_m_s=state.vel_world_m_s
+        )
+        self.controller = controller
+        self.service = service
+        self.settings = ReplanSettings.from_config(controller.config)
+        self.scheduler = ReplanScheduler(
+            self.settings, target_pos_m=scenario.target_pos_m, descent=scenario.terminal_descent
+        )
+        self.next_id = 2  # the release plan is path 1
+
+    def before_tick(self, state: VehicleState, out: OfflineEpisode) -> None:
+        c = self.controller
+        ref = c.last_detail.reference if c.last_detail is not None else None
+        ask = self.scheduler.due(
+            state.t_s, state.pos_world_m,
+            None if ref is None else ref.pos_world_m,
+            None if ref is None else ref.accel_world_m_s2,
+            c.estimator.gravity_m_s2, c.path_end_s,
+        )  # fmt: skip
+        if not math.isnan(self.scheduler.gate_passed_s):
+            out.gate_closed_s = self.scheduler.gate_passed_s
+        if ask is None:
+            return
+        self.scheduler.sent(ask)
+        here = FlightState(state.pos_world_m, state.vel_world_m_s, state.mass_kg)
+        served = self.service.replan(self.problem, here, ask.time_to_go_s, ask.thrust_accel_m_s2)
+        out.replan_cpu_s.append(served.cpu_time_s)
+        path = served.result.path
+        verdict = self.scheduler.answered(state.t_s, served.result.ok and path is not None)
+        if verdict is Verdict.USED:
+            path_id, self.next_id = self.next_id, self.next_id + 1
+            c.switch_path(
+                path, start_s=ask.t_s, t_now_s=state.t_s, blend_s=self.settings.blend_s,
+                path_id=path_id,
+            )  # fmt: skip
+            out.replanned.append((path_id, ask.t_s, path, served.cpu_time_s))
+        out.replans_failed = self.scheduler.counts.not_used
+
+
 def fly(
     scenario: Scenario,
     profile: VehicleProfile,
@@ -146,11 +205,14 @@ def fly(
     latency_seed: int = 0,
     episode: int = 1,
     analyse: bool = False,
+    service: PathService | None = None,
 ) -> OfflineEpisode:
     """Plan and fly one episode; returns the plant's verdict (None when guidance failed).
 
     ``latency``: the injected command age (drawn with (``latency_seed``, ``episode``));
     ``analyse``: also analyse the episode as a recording would be (``OfflineEpisode.report``).
+    With the controller's ``replan_hz`` above 0 it re-plans in flight as the control node does
+    (:class:`_Replanning`), through ``service`` (made on ``planner`` when None).
     """
     start = time.perf_counter()
     plant = LanderPlant(profile, scenario.wind, scenario.episode, config=sim)
@@ -158,10 +220,23 @@ def fly(
     try:
         state = plant.reset(scenario.initial_pos_m, scenario.initial_vel_m_s, scenario.target_pos_m)
         _keep(steps, state, plant)
-        out = OfflineEpisode(plan_for(scenario, profile, state, planner), None)
+        config = control if control is not None else ControllerConfig()
+        replanning = config.replan_hz > 0.0
+        if replanning:
+            service = service or PathService(planner)
+            problem = scenario.guidance_problem(
+                profile, initial_pos_m=state.pos_world_m, initial_vel_m_s=state.vel_world_m_s
+            )
+            out = OfflineEpisode(service.plan(problem, prepare_replan=True).result, None)
+        else:
+            out = OfflineEpisode(plan_for(scenario, profile, state, planner), None)
         if out.guidance.path is not None:
             controller = LanderController(profile, control, out.guidance.path)
+            controller.path_id = 1
             config = controller.config
+            replan = (
+                _Replanning(scenario, profile, state, controller, service) if replanning else None
+            )
             delay = (
                 None
                 if latency is None
@@ -175,6 +250,8 @@ def fly(
                 if comp is not None:
                     comp.state_seen(state)
                     seen = comp.predicted(state)
+                if replan is not None:
+                    replan.before_tick(state, out)
                 cmd = controller.compute(seen, seen.t_s)
                 flown = cmd
                 if delay is not None:
@@ -185,6 +262,7 @@ def fly(
                     comp.applied(state.tick, flown.state_tick)
                 applied = plant.apply_command(flown.upper_n, flown.lower_n)
                 if steps is not None:
+                    steps.path_ids.append(controller.path_id)
                     steps.commands.append(cmd)
                     steps.flown.append(flown)
                     steps.applied.append(applied)
@@ -221,6 +299,7 @@ def episode_data(steps: _Steps, episode: OfflineEpisode, profile: VehicleProfile
         AppliedSeries,
         CommandSeries,
         EpisodeData,
+        ServedPath,
         StateSeries,
         StatusRecord,
     )
@@ -252,6 +331,7 @@ def episode_data(steps: _Steps, episode: OfflineEpisode, profile: VehicleProfile
         thrust_off=np.zeros(n, dtype=bool),
         t_s=np.array([x.t_s for x in c]),
         log_time_ns=np.array(steps.wall_ns[:n], dtype=np.int64),
+        path_id=np.array(steps.path_ids, dtype=np.int64),
     )
     a = steps.applied
     applied = AppliedSeries(
@@ -289,6 +369,16 @@ def episode_data(steps: _Steps, episode: OfflineEpisode, profile: VehicleProfile
         path=episode.guidance.path,
         status=status,
         release_log_time_ns=int(steps.wall_ns[1]) if len(steps.wall_ns) > 1 else None,
+        paths_in_force={
+            path_id: ServedPath(path_id, number, start_s, replan, cpu_s, path)
+            for path_id, start_s, path, cpu_s, replan in [
+                (1, 0.0, episode.guidance.path, 0.0, False),
+                *((i, t, p, cpu, True) for i, t, p, cpu in episode.replanned),
+            ]
+        },
+        replans=len(episode.replanned),
+        replans_failed=episode.replans_failed,
+        replan_cpu_s=list(episode.replan_cpu_s),
     )
 
 
@@ -337,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
         profile = load_profile(scenario.profile_name(args.profile))
         gnc = load_gnc(args.gnc)
         overrides = {}
+        if args.replan_hz is not None:
+            overrides["replan_hz"] = float(args.replan_hz)
         for item in args.param:
             name, _, value = item.partition("=")
             overrides[name] = yaml.safe_load(value)
@@ -350,12 +442,15 @@ def main(argv: list[str] | None = None) -> int:
     if not args.json:
         print(
             f"offline: scenario {scenario.name}, profile {scenario.profile_name(args.profile)}, "
-            f"gnc {gnc.name}, {args.episodes} episode(s) in lockstep order"
+            f"gnc {gnc.name}"
+            + (f", re-plan {config.replan_hz:g} Hz" if config.replan_hz > 0.0 else "")
+            + f", {args.episodes} episode(s) in lockstep order"
             + (f", injected command age {latency.spec}" if latency is not None else "")
             + ", no ROS",
             flush=True,
         )
     planner = GuidancePlanner()
+    service = PathService(planner)
     flights, summaries = [], []
     for number in range(1, args.episodes + 1):
         flown = fly(
@@ -367,6 +462,7 @@ def main(argv: list[str] | None = None) -> int:
             latency_seed=args.latency_seed,
             episode=number,
             analyse=True,
+            service=service,
         )
         flights.append(flown)
         summaries.append({"episode": number, "gnc": gnc.name, **flown.summary()})

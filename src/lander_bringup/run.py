@@ -95,6 +95,14 @@ def add_timing_options(p: argparse.ArgumentParser) -> None:
         default=files.node_parameters("sim")["latency_seed"],
         help="seed of the injected ages (with the episode number)",
     )
+    p.add_argument(
+        "--replan-hz",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="in-flight re-plans a second (0: off; default: the GNC's, 2 with --gnc improved, "
+        "0 with the paper's)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -241,7 +249,9 @@ def check_args(args) -> tuple:
     profile = load_profile(profile_name)
     args.latency_model = resolve_latency(args.latency, set_name=scenario.name)
     gnc = load_gnc(args.gnc)
-    config = gnc.controller_config(profile.name)  # a bad GNC file fails here, by name
+    overrides = {} if args.replan_hz is None else {"replan_hz": float(args.replan_hz)}
+    config = gnc.controller_config(profile.name, overrides)  # a bad GNC file fails here, by name
+    args.replan_hz_flown = config.replan_hz
     # what the controller will ask the guidance for (the GNC may fly its own time of flight)
     args.flown_scenario = gnc.apply(scenario, config, time_of_flight=args.tof)
     return scenario, profile_name, profile
@@ -265,6 +275,8 @@ def node_commands(
         *token,
     ]
     control = [*common, "-p", f"gnc:={args.gnc}", *sim_time]
+    if args.replan_hz is not None:
+        control += ["-p", f"replan_hz:={float(args.replan_hz)}"]
     if args.controller_rate is not None:
         control += ["-p", f"rate_hz:={float(args.controller_rate)}"]
     if args.allocation:

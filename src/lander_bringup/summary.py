@@ -11,6 +11,13 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from lander_bringup.orchestrator import EpisodeEnd
 
+#: In-flight re-planning: re-plans that took over, re-plans that failed or came late (the path
+#: in force kept), the guidance's CPU per re-plan, the tracking against the path in force (the
+#: headline RMSEs are against the first plan).
+REPLAN_KEYS = (
+    "replans", "replans_failed", "replan_cpu_mean_ms", "replan_cpu_max_ms",
+    "rmse_position_m_in_force", "rmse_velocity_m_s_in_force",
+)  # fmt: skip
 #: Per-episode keys of the summary JSON, in this order.
 SUMMARY_KEYS = (
     "episode", "outcome", "reason", "landed", "touchdown_speed_m_s",
@@ -21,6 +28,7 @@ SUMMARY_KEYS = (
     *("command_age_p50_ticks", "command_age_p95_ticks", "command_age_max_ticks"),
     *("command_age_p50_ms", "command_age_p95_ms", "command_age_max_ms"),
     "deadline_misses", "clock_deadline_misses", "stale_ticks", "effective_rate", "sim_lateness_s",
+    *REPLAN_KEYS,
     "mcap",
 )  # fmt: skip
 
@@ -118,6 +126,16 @@ def print_summary(rows: list[dict], *, wall_s: float) -> None:
             f"mass {_fmt(r['rmse_mass_kg'], '.1f', ' kg')}, "
             f"mass rate {_fmt(r['rmse_mass_rate_kg_s'], '.2f', ' kg/s')}"
         )
+        if r.get("replans") or r.get("replans_failed"):
+            print(
+                f"  re-planning         {r['replans']} re-plans took over, "
+                f"{r.get('replans_failed') or 0} failed or late; guidance CPU per re-plan "
+                f"{_fmt(r.get('replan_cpu_mean_ms'), '.1f')} ms mean, "
+                f"{_fmt(r.get('replan_cpu_max_ms'), '.1f')} ms max; RMSE vs path in force "
+                f"position {_fmt(r.get('rmse_position_m_in_force'), '.3f', ' m')}, velocity "
+                f"{_fmt(r.get('rmse_velocity_m_s_in_force'), '.3f', ' m/s')} (above: vs the "
+                "first plan)"
+            )
         print(f"  scheduling          {scheduling_line(r)}")
         if r.get("clock_deadline_misses"):
             print(

@@ -116,6 +116,14 @@ class ControllerConfig:
     #: predict the state forward by the expected command age (lander_control.delay)
     delay_compensation: bool = _shipped("delay_compensation")
     delay_window_ticks: int = _shipped("delay_window_ticks")  # ages the expectation is over
+    #: in-flight re-planning (lander_control.replanning): rate (0: off), error trigger (0: off)
+    replan_hz: float = _shipped("replan_hz")
+    replan_error_m: float = _shipped("replan_error_m")
+    replan_min_interval_s: float = _shipped("replan_min_interval_s")  # between two requests
+    replan_deadline_s: float = _shipped("replan_deadline_s")  # a later answer is not used
+    replan_blend_s: float = _shipped("replan_blend_s")  # a new path is blended in over this
+    #: no re-plan with less than this left before the terminal descent's gate (or the landing)
+    replan_gate_margin_s: float = _shipped("replan_gate_margin_s")
 
     def __post_init__(self) -> None:
         values = _validated({k: getattr(self, k) for k in self.keys()}, "control")
@@ -163,6 +171,10 @@ def _validated(data: Mapping[str, Any], where: str) -> dict[str, Any]:
         )
     out["delay_compensation"] = data["delay_compensation"]
     out["delay_window_ticks"] = integer(data, "delay_window_ticks", where, min_value=1)
+    for key in ("replan_hz", "replan_error_m", "replan_blend_s", "replan_gate_margin_s"):
+        out[key] = number(data, key, where, min_value=0.0, max_value=1000.0)
+    for key in ("replan_min_interval_s", "replan_deadline_s"):
+        out[key] = number(data, key, where, min_value=0.0, strict_min=True, max_value=1000.0)
     rate_hz = number(data, "rate_hz", where, min_value=0.0, strict_min=True, max_value=1000.0)
     timeout_s = number(data, "stale_state_timeout_s", where, min_value=0.0, strict_min=True)
     if timeout_s < 1.0 / rate_hz:

@@ -40,7 +40,7 @@ from lander_control.config import (
 )
 from lander_control.ik import IkEstimator, Wrench
 from lander_control.miqp_allocation import MiqpAllocator
-from lander_control.reference import PathReference, ReferencePoint
+from lander_control.reference import BlendedReference, PathReference, ReferencePoint
 from lander_core import rotations
 from lander_core.profile import VehicleProfile
 from lander_core.types import GuidancePath, ThrustCommand, VehicleState
@@ -137,7 +137,8 @@ class LanderController:
         self.last_detail: TickDetail | None = None
         self._attitude = attitude_reference_for(self.config)
         self._last_t_s: float | None = None
-        self._reference: PathReference | None = None
+        self._reference: PathReference | BlendedReference | None = None
+        self.path_id = 0  # the id of the path in force (0: none, or not numbered)
         self._previous_n: np.ndarray | None = None
         self._in_fallback = False
         # a bounded least-squares residual above this means the wrench is out of reach
@@ -149,10 +150,15 @@ class LanderController:
         return self._reference is not None
 
     @property
-    def reference(self) -> PathReference | None:
+    def reference(self) -> PathReference | BlendedReference | None:
         return self._reference
 
-    def reset(self, path: GuidancePath | None) -> None:
+    @property
+    def path_end_s(self) -> float:
+        """Episode time at which the path in force ends (NaN: no path)."""
+        return math.nan if self._reference is None else self._reference.end_s
+
+    def reset(self, path: GuidancePath | None, *, path_id: int = 0) -> None:
         """Start a new episode on ``path`` (None: every tick is all off)."""
         c = self.config
         self._reference = (
@@ -160,6 +166,7 @@ class LanderController:
             if path is None
             else PathReference(path, c.reference_mode, interpolate=c.reference_interpolate)
         )
+        self.path_id = int(path_id) if path is not None else 0
         self._previous_n = None
         self._in_fallback = False
         self._cut_off = False
@@ -170,6 +177,23 @@ class LanderController:
             self.allocator.reset()
         self.stats = ControllerStats()
         self.last_detail = None
+
+    def switch_path(
+        self, path: GuidancePath, *, start_s: float, t_now_s: float, blend_s: float,
+        path_id: int = 0,
+    ) -> None:  # fmt: skip
+        """A re-plan takes over in flight: ``path`` starts at episode time ``start_s`` and is
+        blended in from ``t_now_s`` over ``blend_s`` (:class:`BlendedReference`). Everything
+        else (attitude reference, allocation warm start, counters) carries on."""
+        c = self.config
+        new = PathReference(
+            path, c.reference_mode, interpolate=c.reference_interpolate, start_s=start_s
+        )
+        old = self._reference
+        if isinstance(old, BlendedReference):
+            old = old.new if old.done(t_now_s) else old
+        self._reference = new if old is None else BlendedReference(old, new, t_now_s, blend_s)
+        self.path_id = int(path_id)
 
     def compute(self, state: VehicleState, t_s: float) -> ThrustCommand:
         """One tick: the requested thrusts for ``state`` at episode time ``t_s``."""
@@ -191,6 +215,8 @@ class LanderController:
         omega = np.asarray(state.omega_world_rad_s, dtype=float)
         mass = float(state.mass_kg)
 
+        if isinstance(self._reference, BlendedReference) and self._reference.done(t_s):
+            self._reference = self._reference.new
         ref = self._reference.lookup(state.pos_world_m, t_s)
         if ref.holding:
             st.holding_ticks += 1

@@ -55,11 +55,24 @@ class ReferencePoint:
 
 
 class PathReference:
-    """Looks up the reference point on one guidance path; keeps the monotone KD-tree index."""
+    """Looks up the reference point on one guidance path; keeps the monotone KD-tree index.
 
-    def __init__(self, path: GuidancePath, mode: ReferenceMode, *, interpolate: bool = True):
+    ``start_s``: the episode time of the path's ``t_s[0]`` (0 for the release plan; a re-plan
+    starts in flight). Lookups take episode times; ``ReferencePoint.t_ref_s`` is on the path's
+    own clock.
+    """
+
+    def __init__(
+        self,
+        path: GuidancePath,
+        mode: ReferenceMode,
+        *,
+        interpolate: bool = True,
+        start_s: float = 0.0,
+    ):
         self.mode = mode
         self.interpolate = interpolate
+        self.start_s = float(start_s)
         self.reset(path)
 
     def reset(self, path: GuidancePath) -> None:
@@ -94,12 +107,18 @@ class PathReference:
         return float(self._t[-1])
 
     @property
+    def end_s(self) -> float:
+        """Episode time of the path's end."""
+        return self.start_s + float(self._t[-1])
+
+    @property
     def node_index(self) -> int:
         """The KD-tree mode's current (monotone) node index."""
         return self._index
 
     def lookup(self, pos_world_m: np.ndarray, t_s: float) -> ReferencePoint:
         """The reference for a vehicle at ``pos_world_m`` at episode time ``t_s``."""
+        t_s = float(t_s) - self.start_s
         if self.mode is ReferenceMode.TIME:
             return self.at_time(t_s)
         if t_s >= self._t[-1]:  # the plan is over: hold its end whatever the nearest node is
@@ -160,6 +179,58 @@ class PathReference:
             accel_world_m_s2=self._acc[k] + s * d_acc,
             holding=False,
             jerk_world_m_s3=d_acc / (self._t[k + 1] - self._t[k]),
+        )
+
+
+class BlendedReference:
+    """A new path taking over from the one in force: over ``[t0_s, t0_s + blend_s]`` (episode
+    time) the reference moves linearly from the old path's point to the new one's (positions,
+    velocities, accelerations and jerks alike, weight ``w = (t - t0) / blend_s``), so at ``t0``
+    the reference, and with it the commanded thrust, is the old path's: no step at the switch.
+    From ``t0 + blend_s`` on it is the new path's."""
+
+    def __init__(self, old, new: PathReference, t0_s: float, blend_s: float) -> None:
+        self.old, self.new = old, new
+        self.t0_s, self.blend_s = float(t0_s), max(float(blend_s), 0.0)
+
+    @property
+    def mode(self) -> ReferenceMode:
+        return self.new.mode
+
+    @property
+    def start_s(self) -> float:
+        return self.new.start_s
+
+    @property
+    def end_s(self) -> float:
+        return self.new.end_s
+
+    @property
+    def t_f_s(self) -> float:
+        return self.new.t_f_s
+
+    def done(self, t_s: float) -> bool:
+        """Whether the blend is over at episode time ``t_s``."""
+        return t_s >= self.t0_s + self.blend_s
+
+    def weight(self, t_s: float) -> float:
+        if self.blend_s <= 0.0:
+            return 1.0
+        return min(max((float(t_s) - self.t0_s) / self.blend_s, 0.0), 1.0)
+
+    def lookup(self, pos_world_m: np.ndarray, t_s: float) -> ReferencePoint:
+        b = self.new.lookup(pos_world_m, t_s)
+        w = self.weight(t_s)
+        if w >= 1.0:
+            return b
+        a = self.old.lookup(pos_world_m, t_s)
+        return ReferencePoint(
+            t_ref_s=b.t_ref_s,
+            pos_world_m=(1.0 - w) * a.pos_world_m + w * b.pos_world_m,
+            vel_world_m_s=(1.0 - w) * a.vel_world_m_s + w * b.vel_world_m_s,
+            accel_world_m_s2=(1.0 - w) * a.accel_world_m_s2 + w * b.accel_world_m_s2,
+            holding=a.holding and b.holding,
+            jerk_world_m_s3=(1.0 - w) * a.jerk_world_m_s3 + w * b.jerk_world_m_s3,
         )
 
 
