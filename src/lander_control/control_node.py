@@ -18,6 +18,15 @@ done its work for the current instant (:mod:`lander_sim.fast_clock`).
 With ``delay_compensation`` the state is predicted forward by the expected command age before
 the command is computed (:mod:`lander_control.delay`; the ages come from
 ``/lander/thrust_applied``).
+With ``replan_hz`` above 0 (the improved GNC: 2 Hz) it re-plans in flight
+(:mod:`lander_control.replanning` decides when and what to do with an answer): a ``PlanPath``
+request with ``replan`` set, from the latest state, sent with ``call_async`` from the tick and
+answered in a done-callback, so the timer never waits for the guidance; the new path is blended
+in and each command names the path it followed (``ThrustCommand.path_id``). In lockstep the
+state a re-plan started from is answered once the answer is in (as the offline runner does); in
+fast mode the simulator's clock waits for it like for any guidance request. The timing reports
+carry the episode's ``replans`` and ``replans_failed``.
+
 Parameters: ``config/nodes/common.yaml`` (scenario, profile, mode, gnc) and
 ``config/nodes/control.yaml``; the GNC selection (:mod:`lander_control.gnc`) sets the defaults of
 the latter and the guidance options of the plan request.
@@ -39,6 +48,7 @@ from lander_control.config import PARAMETER_FILE, ControllerConfig
 from lander_control.controller import LanderController, all_off_command
 from lander_control.delay import DelayCompensator
 from lander_control.gnc import load_gnc
+from lander_control.replanning import ReplanAsk, ReplanScheduler, ReplanSettings, Verdict
 from lander_core.problem import GuidanceProblem
 from lander_core.types import FlightPhase, RunMode
 from lander_msgs_py import rosenv, topics
@@ -64,6 +74,29 @@ def plan_request(
         problem, initial_pos_m=state.pos_world_m, initial_vel_m_s=state.vel_world_m_s
     )
     return problem_to_request(released, profile=profile_name, run_token=run_token)
+
+
+def replan_request(
+    problem: GuidanceProblem,
+    profile_name: str,
+    state,
+    ask: ReplanAsk,
+    *,
+    episode: int,
+    run_token: str = "",
+) -> PlanPath.Request:
+    """The PlanPath request of a re-plan in flight from ``state`` (``ask``: what the scheduler
+    decided)."""
+    req = plan_request(problem, profile_name, state, run_token)
+    req.replan = True
+    req.initial_mass_kg = float(state.mass_kg)
+    req.time_to_go_s = float(ask.time_to_go_s)
+    req.start_time_s = float(ask.t_s)
+    req.episode = int(episode)
+    u = ask.thrust_accel_m_s2
+    req.initial_thrust_accel.x, req.initial_thrust_accel.y = float(u[0]), float(u[1])
+    req.initial_thrust_accel.z = float(u[2])
+    return req
 
 
 def tick_timing(
@@ -113,6 +146,16 @@ class ControlNode(Node):
         self._delay = (
             DelayCompensator(self.config.delay_window_ticks)
             if self.config.delay_compensation
+            else None
+        )
+        settings = ReplanSettings.from_config(self.config)
+        self._replan = (
+            ReplanScheduler(
+                settings,
+                target_pos_m=self.scenario.target_pos_m,
+                descent=self.scenario.terminal_descent,
+            )
+            if settings.enabled
             else None
         )
 
@@ -207,6 +250,10 @@ class ControlNode(Node):
         self._pending_request = plan_request(
             self._problem, self.profile_name, msg_to_state(msg), self._run_token
         )
+        self._pending_request.episode = int(msg.episode)
+        self._pending_request.prepare_replan = self._replan is not None
+        if self._replan is not None:
+            self._replan.reset()
         self._requests_sent, self._requests_answered = 1, 0
         self._send_plan_request()
 
@@ -249,7 +296,7 @@ class ControlNode(Node):
             self._publish_off(self._state_msg, force=True)
             return
         path = msg_to_path(resp.path)
-        self.controller.reset(path)
+        self.controller.reset(path, path_id=int(resp.path.path_id))
         self.get_logger().info(
             f"episode {episode}: path t_f {path.t_f_s:.2f} s, "
             f"{path.n_nodes} nodes, fuel {path.fuel_kg:.1f} kg"
@@ -257,20 +304,91 @@ class ControlNode(Node):
         if self.mode is RunMode.LOCKSTEP:
             self._answer_state()
 
+    # --- re-planning ----------------------------------------------------------------------------
+
+    def _maybe_replan(self, msg: LanderState, state) -> bool:
+        """Send a re-plan from ``state`` if one is due (never waits); True when one was sent."""
+        c = self.controller
+        ref = c.last_detail.reference if c.last_detail is not None else None
+        if msg.phase != LanderState.PHASE_FLYING or not self._plan_client.service_is_ready():
+            return False
+        ask = self._replan.due(
+            state.t_s, state.pos_world_m,
+            None if ref is None else ref.pos_world_m,
+            None if ref is None else ref.accel_world_m_s2,
+            c.estimator.gravity_m_s2, c.path_end_s,
+        )  # fmt: skip
+        if ask is None:
+            return False
+        request = replan_request(
+            self._problem, self.profile_name, state, ask, episode=self._episode,
+            run_token=self._run_token,
+        )  # fmt: skip
+        self._replan.sent(ask)
+        self._requests_sent += 1
+        episode = self._episode
+        future = self._plan_client.call_async(request)
+        future.add_done_callback(lambda f: self._on_replan(f, episode, ask))
+        return True
+
+    def _on_replan(self, future, episode: int, ask: ReplanAsk) -> None:
+        if episode != self._episode:
+            return  # an answer for an episode that is over
+        self._requests_answered += 1
+        try:
+            resp = future.result()
+        except Exception as exc:  # noqa: BLE001 - a transport error: the path in force stays
+            self.get_logger().warning(f"re-plan request failed: {exc}")
+            resp = None
+        ok = resp is not None and resp.success
+        now_s = self._state_msg.t_s if self._state_msg is not None else ask.t_s
+        verdict = self._replan.answered(now_s, ok)
+        if verdict is Verdict.USED:
+            self.controller.switch_path(
+                msg_to_path(resp.path), start_s=ask.t_s, t_now_s=now_s,
+                blend_s=self._replan.settings.blend_s, path_id=int(resp.path.path_id),
+            )  # fmt: skip
+        elif verdict is Verdict.LATE:
+            self.get_logger().info(
+                f"episode {episode}: re-plan from t {ask.t_s:.2f} s answered at {now_s:.2f} s, "
+                "past its deadline: the path in force stays"
+            )
+        else:
+            reason = resp.message if resp is not None else "no response"
+            self.get_logger().info(
+                f"episode {episode}: re-plan from t {ask.t_s:.2f} s failed ({reason}): the path "
+                "in force stays"
+            )
+        if self._sim_time:
+            self._report(ControlTiming.EVENT_PLAN)
+        if self.mode is RunMode.LOCKSTEP:
+            self._answer_state()
+
+    # --- commands -----------------------------------------------------------------------------
+
     def _command(self, msg: LanderState) -> bool:
-        """Publish the command for ``msg``; False when there is no path yet."""
+        """Publish the command for ``msg``; False when there is no path yet (or, in lockstep,
+        while the re-plan sent from it is outstanding)."""
         if not self.controller.has_path:
             if msg.phase != LanderState.PHASE_WAITING:
                 self._warn_once("no_path", "no guidance path: all thrusters off")
                 self._publish_off(msg)
             return False
         state = msg_to_state(msg)
+        if self._replan is not None:
+            if self._replan.pending is None:
+                sent = self._maybe_replan(msg, state)
+                if sent and self.mode is RunMode.LOCKSTEP:
+                    return False  # answered when the re-plan is in (_on_replan)
+            elif self.mode is RunMode.LOCKSTEP and self._replan.pending.t_s == state.t_s:
+                return False
         if self._delay is not None:
             state = self._delay.predicted(state)
         self._tick += 1
         cmd = self.controller.compute(state, state.t_s)
         out = command_to_msg(cmd, episode=self._episode, stamp_s=0.0)
         out.tick = self._tick
+        out.path_id = self.controller.path_id
         if self._delay is not None:
             self._delay.command_sent(self._tick, state, self.controller.last_detail)
         out.header.stamp = self.get_clock().now().to_msg()
@@ -302,6 +420,9 @@ class ControlNode(Node):
         if self._timer is not None:
             out.next_due = _time(now.nanoseconds + self._timer.time_until_next_call())
         out.requests_sent, out.requests_answered = self._requests_sent, self._requests_answered
+        if self._replan is not None:
+            out.replans = self._replan.counts.used
+            out.replans_failed = self._replan.counts.not_used
         self._timing_pub.publish(out)
 
     def _publish_off(self, msg: LanderState | None, *, force: bool = False) -> None:

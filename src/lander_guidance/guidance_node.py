@@ -10,6 +10,14 @@ request holds (a profile file that is malformed, too large or not text is a name
 
 Parameter ``run_token`` (``config/nodes/run.yaml``): when set, a request that does not carry the
 same token is refused (see :mod:`lander_msgs_py.rosenv`); empty, every request is served.
+
+Re-plans (``replan = true``): served by :class:`lander_guidance.replan.PathService` from the
+request's state (``initial_position``, ``initial_velocity``, ``initial_mass_kg``) with
+``time_to_go_s`` left on the path in force, warm (a release plan asked with ``prepare_replan``
+set the re-planner up). Every path served gets the next ``path_id`` of this node and echoes the
+request's ``episode`` and ``start_time_s``; the response and the path carry the CPU time of the
+request. Requests are answered one at a time in the order they arrive (one service callback,
+the node's single-threaded executor), whichever client sent them.
 """
 
 from __future__ import annotations
@@ -18,13 +26,15 @@ import math
 import sys
 from collections import OrderedDict
 
+import numpy as np
 from lander_msgs.srv import PlanPath
 from rclpy.node import Node
 
 from lander_core.profile import VehicleProfile, load_profile
 from lander_core.types import GuidanceStatus
 from lander_core.validate import ConfigError, shown
-from lander_guidance.search import GuidancePlanner, GuidanceResult
+from lander_guidance.replan import FlightState, PathService
+from lander_guidance.search import GuidanceResult
 from lander_msgs_py import rosenv, topics
 from lander_msgs_py.convert import path_to_msg, request_to_problem
 from lander_msgs_py.node_main import run_node
@@ -57,9 +67,10 @@ class GuidanceNode(Node):
         super().__init__("guidance_node", **kwargs)
         params = declare_from_file(self, rosenv.RUN_PARAMETERS)
         self._run_token = params[rosenv.RUN_TOKEN_PARAMETER]
-        self._planner = GuidancePlanner()
+        self._service = PathService()
         self._profiles: OrderedDict[str, VehicleProfile] = OrderedDict()
         self._served = 0
+        self._path_id = 0  # the id of the latest path served
         self._path_pub = topics.publisher(self, topics.PATH)
         self._service = topics.server(self, topics.PLAN_PATH, self._on_plan)
 
@@ -92,12 +103,34 @@ class GuidanceNode(Node):
             return self._refuse(resp, f"profile: {exc}")
         except Exception as exc:  # noqa: BLE001 - no request may take the service down
             return self._refuse(resp, f"request: {type(exc).__name__}: {shown(str(exc), 200)}")
-        result = self._planner.plan(problem)
+        if req.replan:
+            state = FlightState(
+                problem.initial_pos_m, problem.initial_vel_m_s, float(req.initial_mass_kg)
+            )
+            served = self._service.replan(
+                problem, state, float(req.time_to_go_s), _vector(req.initial_thrust_accel)
+            )
+        else:
+            served = self._service.plan(problem, prepare_replan=bool(req.prepare_replan))
+        result = served.result
         fill_response(resp, result)
+        resp.cpu_time_s = float(served.cpu_time_s)
         self._served += 1
         if resp.success:
-            resp.path.header.stamp = self.get_clock().now().to_msg()
-            self._path_pub.publish(resp.path)
+            self._path_id += 1
+            path = resp.path
+            path.path_id, path.episode = self._path_id, int(req.episode)
+            path.start_time_s, path.replan = float(req.start_time_s), bool(req.replan)
+            path.cpu_time_s = float(served.cpu_time_s)
+            path.header.stamp = self.get_clock().now().to_msg()
+            self._path_pub.publish(path)
+            if req.replan:
+                self.get_logger().debug(
+                    f"re-plan {self._path_id} (episode {req.episode}, t {req.start_time_s:.2f} s):"
+                    f" t_f {result.t_f_s:.2f} s, {result.n_solves} solves, CPU "
+                    f"{1e3 * served.cpu_time_s:.1f} ms"
+                )
+                return resp
             self.get_logger().info(
                 f"plan {self._served}: {result.status.label}, t_f {result.t_f_s:.2f} s, fuel "
                 f"{result.fuel_kg:.1f} kg, {result.n_solves} solves in {result.solve_time_s:.3f} s"
@@ -110,6 +143,12 @@ class GuidanceNode(Node):
         else:
             self.get_logger().warning(f"plan {self._served} failed: {resp.message}")
         return resp
+
+
+def _vector(v) -> np.ndarray | None:
+    """A Vector3 as an array; None when all zero (not given)."""
+    arr = np.array([v.x, v.y, v.z], dtype=float)
+    return None if not np.any(arr) else arr
 
 
 def main(args: list[str] | None = None) -> int:
