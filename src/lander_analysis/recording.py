@@ -478,7 +478,7 @@ def read_recording(path: str | Path) -> Recording:
     served: list[ServedPath] = []
     for log_ns, m in decoded.get(topics.PATH.name, []):
         try:
-            path = decode.msg_to_path(m)
+            planned = decode.msg_to_path(m)
         except Exception:  # noqa: BLE001 - a malformed path is no reference
             bad[topics.PATH.name] += 1  # its episode reports no path
             continue
@@ -488,12 +488,12 @@ def read_recording(path: str | Path) -> Recording:
             start_s=float(getattr(m, "start_time_s", 0.0)),
             replan=bool(getattr(m, "replan", False)),
             cpu_time_s=float(getattr(m, "cpu_time_s", 0.0)),
-            path=path,
+            path=planned,
             log_time_ns=log_ns,
         )
         served.append(item)
         if not item.replan:  # a re-plan is never an episode's first plan
-            paths.append((log_ns, path))
+            paths.append((log_ns, planned))
     by_id = {p.path_id: p for p in served if p.path_id > 0}
     states = _by_episode(decoded.get(topics.STATE.name, []))
     commands = _by_episode(decoded.get(topics.COMMAND.name, []))

@@ -67,7 +67,7 @@ class GuidanceNode(Node):
         super().__init__("guidance_node", **kwargs)
         params = declare_from_file(self, rosenv.RUN_PARAMETERS)
         self._run_token = params[rosenv.RUN_TOKEN_PARAMETER]
-        self._service = PathService()
+        self._paths = PathService()
         self._profiles: OrderedDict[str, VehicleProfile] = OrderedDict()
         self._served = 0
         self._path_id = 0  # the id of the latest path served
@@ -107,11 +107,11 @@ class GuidanceNode(Node):
             state = FlightState(
                 problem.initial_pos_m, problem.initial_vel_m_s, float(req.initial_mass_kg)
             )
-            served = self._service.replan(
+            served = self._paths.replan(
                 problem, state, float(req.time_to_go_s), _vector(req.initial_thrust_accel)
             )
         else:
-            served = self._service.plan(problem, prepare_replan=bool(req.prepare_replan))
+            served = self._paths.plan(problem, prepare_replan=bool(req.prepare_replan))
         result = served.result
         fill_response(resp, result)
         resp.cpu_time_s = float(served.cpu_time_s)
