@@ -268,5 +268,38 @@ def test_the_improved_gnc_lands_softly_in_the_graph(tmp_path, child_env):
     assert episode["touchdown_horizontal_speed_m_s"] < 0.05
     assert episode["touchdown_tilt_deg"] < 3.0
     assert 0.0 < episode["max_tilt_in_flight_deg"] < 25.0
-    assert episode["rmse_position_m"] < 0.2
+    # it re-plans at 2 Hz: it tracks the path in force; each re-plan leaves the first plan a bit
+    assert episode["replans"] > 0
+    assert episode["rmse_position_m_in_force"] < 0.2
     assert episode["fuel_used_kg"] == pytest.approx(episode["fuel_planned_kg"], rel=0.05)
+
+
+def test_lockstep_improved_run_replans_and_records_the_paths_in_force(tmp_path, child_env):
+    """The improved GNC re-plans at 2 Hz in the graph: the summary counts the re-plans and the
+    recording holds every path in force, each command naming the one it followed."""
+    from lander_analysis.recording import read_recording
+
+    summary_path, record = tmp_path / "summary.json", tmp_path / "run.mcap"
+    argv = run_all_argv(
+        child_env,
+        "--mode", "lockstep", "--scenario", "table2-1", "--gnc", "improved", "--episodes", "1",
+        "--summary-json", str(summary_path), "--record", str(record), "--quiet", "--no-bridge",
+    )  # fmt: skip
+    done = subprocess.run(
+        argv, env=child_env, capture_output=True, text=True, timeout=3 * RUN_TIMEOUT_S,
+        cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 0, f"stdout:\n{done.stdout}\nstderr:\n{done.stderr}"
+    (episode,) = json.loads(summary_path.read_text())["episodes"]
+    assert episode["landed"] is True, episode["reason"]
+    assert episode["replans"] > 0 and episode["replans_failed"] is not None
+    assert episode["replan_cpu_mean_ms"] > 0.0
+    assert math.isfinite(episode["rmse_position_m_in_force"])
+    data = read_recording(record).episodes[1]
+    ids = data.commands.path_id[~data.commands.thrust_off]
+    assert ids.min() >= 1 and np.all(np.diff(ids) >= 0)  # a new path only ever takes over
+    assert len(np.unique(ids)) == episode["replans"] + 1  # the first plan and each re-plan
+    assert set(np.unique(ids)) == set(data.paths_in_force)
+    assert [p.replan for _i, p in sorted(data.paths_in_force.items())][1:] == [True] * (
+        episode["replans"]
+    )
