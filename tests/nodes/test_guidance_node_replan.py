@@ -56,7 +56,8 @@ def test_two_clients_overlapping_replans_are_answered_in_order(graph):
     b = graph.node("client_b").create_client(PlanPath, topics.PLAN_PATH.name)
     watcher = graph.node("watcher")
     # deep enough to keep every path published while the executor serves the requests
-    latched = collect(watcher, GuidancePath, topics.PATH.name, topics.QosPolicy(True, True).qos(100))
+    deep = topics.QosPolicy(reliable=True, latched=True).qos(100)
+    latched = collect(watcher, GuidancePath, topics.PATH.name, deep)
     assert graph.spin_until(lambda: a.service_is_ready() and b.service_is_ready(), 10.0)
     first = [a.call_async(release(1)), b.call_async(release(7))]
     assert graph.spin_until(lambda: all(f.done() for f in first), 120.0), "no release plans"
@@ -80,7 +81,8 @@ def test_two_clients_overlapping_replans_are_answered_in_order(graph):
     assert "state.mass_kg" in bad.message
     # the re-planner's search has a wall-clock budget (0.2 s): on a loaded machine a re-plan
     # may fail by it, with that reason; the others are numbered in the order they were sent
-    others = [(req, r) for i, ((_c, req), r) in enumerate(zip(sent, answers)) if i != 2]
+    pairs = zip(sent, answers, strict=True)
+    others = [(req, r) for i, ((_c, req), r) in enumerate(pairs) if i != 2]
     good = [(req, r) for req, r in others if r.success]
     assert all("time budget" in r.message for _req, r in others if not r.success)
     assert len(good) >= 2, [r.message for _req, r in others]
