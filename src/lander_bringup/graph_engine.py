@@ -197,6 +197,8 @@ class GraphEngine:
         for flag in ("profile", "gnc", "allocation", "reference", "latency"):
             if getattr(job, flag):
                 argv += [f"--{flag}", getattr(job, flag)]
+        if job.replan_hz is not None:
+            argv += ["--replan-hz", str(job.replan_hz)]
         if job.free_clock:
             argv.append("--free-clock")
         if not job.bridge:

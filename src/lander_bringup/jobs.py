@@ -49,6 +49,7 @@ class Job:
     profile: str | None = None
     allocation: str | None = None
     reference: str | None = None
+    replan_hz: float | None = None  # --replan-hz: in-flight re-planning rate (None: the GNC's)
     gnc: str = DEFAULT_GNC  # lander_control.gnc: a config/gnc name or a YAML file
     tof: str = TimeOfFlight.SCENARIO.value  # --tof: the guidance's time of flight
     latency: str | None = None  # --latency model (lander_core.latency), or None
@@ -150,6 +151,7 @@ class OfflineEngine:
         from lander_guidance.search import GuidancePlanner
 
         self._planner = GuidancePlanner()
+        self._paths = None  # the re-planning path service, made on first use
         self._profiles: dict[str, Any] = {}
 
     def run(self, job: Job, out_dir: Path) -> dict[str, Any]:
@@ -172,6 +174,8 @@ class OfflineEngine:
             )
             if value
         }
+        if job.replan_hz is not None:
+            overrides["replan_hz"] = float(job.replan_hz)
         config = gnc.controller_config(self._profiles[name].name, overrides)
         scenario = gnc.apply(scenario, config, time_of_flight=job.tof)
         latency = resolve_latency(job.latency, set_name=scenario.name)
@@ -182,6 +186,7 @@ class OfflineEngine:
                 self._profiles[name],
                 control=config,
                 planner=self._planner,
+                service=self._service(config),
                 latency=latency,
                 latency_seed=job.latency_seed,
                 episode=number,
@@ -193,5 +198,16 @@ class OfflineEngine:
             rows.append(row)
         return {"episodes": rows, "profile": name, "files": []}
 
+    def _service(self, config):
+        """The worker's re-planning path service (kept warm across its jobs), None when the
+        controller does not re-plan."""
+        if config.replan_hz <= 0.0:
+            return None
+        if self._paths is None:
+            from lander_guidance.replan import PathService
+
+            self._paths = PathService(self._planner)
+        return self._paths
+
     def close(self) -> None:
-        self._planner = None
+        self._planner = self._paths = None

@@ -15,3 +15,4 @@ float64[4] attitude_ref # attitude reference q_ref the command was computed for 
 bool thrust_off         # true when the controller has no path or no fresh state (all thrusts 0)
 uint8 guidance_status   # GuidancePath.STATUS_* of the plan this command follows, or of the refused plan request
 string guidance_message # the guidance's reason when that status is not optimal ("" otherwise)
+uint32 path_id          # GuidancePath.path_id of the path followed (0: none)
