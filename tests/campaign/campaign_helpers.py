@@ -55,3 +55,12 @@ def wait_for(predicate, timeout_s: float, what: str, poll_s: float = 0.05):
             return value
         time.sleep(poll_s)
     raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+
+
+#: Figures of a row measured on the clock (they differ between two flights of the same draw).
+CLOCK_KEYS = ("wall_time_s", "replan_cpu_mean_ms", "replan_cpu_max_ms")
+
+
+def without_clock(row: dict) -> dict:
+    """A result row without its clock-measured figures."""
+    return {k: v for k, v in row.items() if k not in CLOCK_KEYS}

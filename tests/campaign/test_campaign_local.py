@@ -19,6 +19,7 @@ from campaign_helpers import (
     results,
     run_campaign,
     wait_for,
+    without_clock,
 )
 
 from lander_bringup.ray_local import cmdline, descendants
@@ -50,9 +51,8 @@ def test_each_draw_flies_again_from_its_file_as_the_offline_runner_flies_it(refe
              str(folder / "scenarios" / f"{name}.yaml"), "--json"],
             env=child_env, capture_output=True, text=True, timeout=300, cwd=ROOT,
         )  # fmt: skip
-        alone = json.loads(again.stdout)
+        alone = without_clock(json.loads(again.stdout))
         (episode,) = found[name]["episodes"]
-        alone.pop("wall_time_s")
         assert episode["episode"] == 1
         # bit for bit: a fresh planner and the campaign's reused one
         assert {k: episode[k] for k in alone} == alone
@@ -86,8 +86,7 @@ def test_the_improved_gnc_flies_each_draw_as_the_offline_runner_flies_it(referen
              "--gnc", "improved", "--json"],
             env=child_env, capture_output=True, text=True, timeout=300, cwd=ROOT,
         )  # fmt: skip
-        alone = json.loads(again.stdout)
-        alone.pop("wall_time_s")
+        alone = without_clock(json.loads(again.stdout))
         (episode,) = result["episodes"]
         assert alone["gnc"] == "improved"
         assert {k: episode[k] for k in alone} == alone
@@ -193,8 +192,7 @@ def test_injected_command_age_flies_as_the_offline_runner_flies_it_and_compares(
     )  # fmt: skip
     alone = json.loads(again.stdout)
     found = results(late)["table2-2"]["episodes"]
-    for row, flown in zip(found, alone, strict=True):
-        flown.pop("wall_time_s")
+    for row, flown in zip(found, map(without_clock, alone), strict=True):
         assert {k: row[k] for k in flown} == flown  # seeded with (7, episode) alike
         assert {"0", "3"} <= set(row["command_age_histogram"]) <= {"0", "1", "2", "3"}
         assert row["command_age_max_ticks"] == 3

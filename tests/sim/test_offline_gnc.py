@@ -46,7 +46,9 @@ def test_the_improved_gnc_meets_its_targets_on_input_set_5():
     )
     assert s["touchdown_horizontal_speed_m_s"] < 0.05
     assert s["touchdown_tilt_deg"] <= 3.0
-    assert s["rmse_position_m"] <= 0.2 and s["rmse_velocity_m_s"] <= 0.4
+    # it re-plans in flight: it tracks the path in force, which drifts from the first plan
+    assert s["replans"] > 0
+    assert s["rmse_position_m_in_force"] <= 0.2 and s["rmse_velocity_m_s_in_force"] <= 0.4
     assert s["rmse_mass_kg"] <= 20.0
     assert s["fuel_used_over_planned"] == pytest.approx(1.0, abs=0.05)
     assert episode.guidance.lossless_gap < 1e-6
