@@ -124,7 +124,7 @@ class GraphEngine:
                 reset_to = "" if wanted == self._scenario else wanted
                 end = self._node.run_episode(
                     self._executor, self._episode, scenario=reset_to, timeout_s=timeout,
-                    alive=alive,
+                    watch=lambda state: alive(),  # raises when a node died; else goes on
                 )  # fmt: skip
                 self._scenario = wanted
                 ends.append(end)
