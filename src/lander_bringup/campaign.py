@@ -101,6 +101,7 @@ EXTRA = (
     "fuel_planned_kg",
     "touchdown_speed_m_s",
     "miss_distance_m",
+    "miss_horizontal_m",
     "touchdown_vertical_speed_m_s",
     "touchdown_horizontal_speed_m_s",
     "touchdown_tilt_deg",
@@ -112,7 +113,7 @@ EXTRA = (
     "rmse_velocity_m_s_in_force",
 )
 #: Worst episode of a set (the landing targets hold for every episode): row key ``KEY_max``.
-WORST = ("miss_distance_m", "touchdown_speed_m_s", "replan_cpu_max_ms")
+WORST = ("miss_distance_m", "miss_horizontal_m", "touchdown_speed_m_s", "replan_cpu_max_ms")
 #: Scheduling figures summed over a set's episodes (means: ``TIMING_MEANS``).
 TIMING_SUMS = ("deadline_misses", "clock_deadline_misses", "stale_ticks")
 TIMING_MEANS = ("effective_rate", "sim_lateness_s")
@@ -313,11 +314,12 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
     ]
     touchdown = [
         "",
-        "Touchdown (mean over the input set's episodes):",
+        "Touchdown (mean over the input set's episodes; miss: the settled centre of mass from the "
+        "target, horizontally, mean / worst episode):",
         "",
         "| input set | landed | speed (m/s) | vertical (m/s) | horizontal (m/s) | tilt (deg) "
-        "| largest tilt in flight (deg) | fuel used / planned |",
-        "|---|---|---|---|---|---|---|---|",
+        "| largest tilt in flight (deg) | miss horizontal (m) | fuel used / planned |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         ratio = (
@@ -331,6 +333,8 @@ def write_tables(rows: list[dict], out: Path, header: str) -> None:
             f"{_cell(r['touchdown_vertical_speed_m_s'], '.3f')} | "
             f"{_cell(r['touchdown_horizontal_speed_m_s'], '.3f')} | "
             f"{_cell(r['touchdown_tilt_deg'], '.2f')} | {_cell(r['max_tilt_in_flight_deg'], '.1f')}"
+            f" | {_cell(r['miss_horizontal_m'], '.3f')} / "
+            f"{_cell(r['miss_horizontal_m_max'], '.3f')}"
             f" | {_cell(ratio, '.3f')} |"
         )
     for r in rows:
@@ -857,7 +861,8 @@ def replan_table(rows: list[dict]) -> list[str]:
         "Re-planning (mean per episode; worst episode of the set where it says max):",
         "",
         "| input set | re-plans | failed or late | guidance CPU per re-plan mean / max (ms) "
-        "| RMSE r vs path in force / first plan (m) | miss max (m) | touchdown speed max (m/s) |",
+        "| RMSE r vs path in force / first plan (m) | miss max, horizontal / 3D (m) "
+        "| touchdown speed max (m/s) |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -866,7 +871,8 @@ def replan_table(rows: list[dict]) -> list[str]:
             f"{_cell(r['replans_failed'], '.1f')} | {_cell(r['replan_cpu_mean_ms'], '.1f')} / "
             f"{_cell(r['replan_cpu_max_ms_max'], '.1f')} | "
             f"{_cell(r['rmse_position_m_in_force'], '.3f')} / {_cell(r['rmse_position_m'], '.3f')}"
-            f" | {_cell(r['miss_distance_m_max'], '.3f')} | "
+            f" | {_cell(r['miss_horizontal_m_max'], '.3f')} / "
+            f"{_cell(r['miss_distance_m_max'], '.3f')} | "
             f"{_cell(r['touchdown_speed_m_s_max'], '.3f')} |"
         )
     return lines

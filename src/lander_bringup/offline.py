@@ -92,6 +92,7 @@ class OfflineEpisode:
         verdict = (
             "outcome", "reason", "landed", "touchdown_speed_m_s", "touchdown_vertical_speed_m_s",
             "touchdown_horizontal_speed_m_s", "touchdown_tilt_deg", "max_tilt_in_flight_deg",
+            "miss_horizontal_m",
         )  # fmt: skip
         row.update({k: v for k, v in self.summary().items() if k in verdict})
         row.update(mcap="", wall_time_s=self.wall_time_s)
@@ -119,6 +120,7 @@ class OfflineEpisode:
                 touchdown_horizontal_speed_m_s=r.touchdown_horizontal_speed_m_s,
                 touchdown_tilt_deg=r.touchdown_tilt_deg,
                 miss_distance_m=r.miss_3d_m,
+                miss_horizontal_m=r.miss_horizontal_m,
                 fuel_used_kg=r.propellant_used_kg,
                 fuel_used_over_planned=r.propellant_used_kg / g.fuel_kg if g.ok else math.nan,
                 max_tilt_deg=r.max_tilt_deg,

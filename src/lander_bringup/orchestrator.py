@@ -60,6 +60,7 @@ class EpisodeEnd:
     touchdown_horizontal_speed_m_s: float = math.nan
     touchdown_tilt_deg: float = math.nan
     max_tilt_in_flight_deg: float = math.nan
+    miss_horizontal_m: float = math.nan  # horizontal part of miss_distance_m
     guidance_status: int = GUIDANCE_UNKNOWN  # GuidancePath.STATUS_* of the release command
     guidance_message: str = ""
     faults: str = ""  # the simulator's injected faults (lander_core.faults spelling)
@@ -98,6 +99,7 @@ class EpisodeEnd:
             touchdown_horizontal_speed_m_s=status.touchdown_horizontal_speed_m_s,
             touchdown_tilt_deg=status.touchdown_tilt_deg,
             max_tilt_in_flight_deg=status.max_tilt_in_flight_deg,
+            miss_horizontal_m=status.miss_horizontal_m,
             guidance_status=status.guidance_status,
             guidance_message=status.guidance_message,
             faults=status.faults,

@@ -25,7 +25,7 @@ REPLAN_KEYS = (
 SUMMARY_KEYS = (
     "episode", "outcome", "reason", "landed", "guidance_status", "guidance_reason",
     "touchdown_speed_m_s", "touchdown_vertical_speed_m_s", "touchdown_horizontal_speed_m_s",
-    "touchdown_tilt_deg", "max_tilt_in_flight_deg", "miss_distance_m",
+    "touchdown_tilt_deg", "max_tilt_in_flight_deg", "miss_distance_m", "miss_horizontal_m",
     "fuel_used_kg", "fuel_planned_kg", "t_f_guidance_s", "t_f_measured_s", "rmse_position_m",
     "rmse_velocity_m_s", "rmse_attitude", "rmse_mass_kg", "rmse_mass_rate_kg_s",
     *("command_age_p50_ticks", "command_age_p95_ticks", "command_age_max_ticks"),
@@ -80,6 +80,7 @@ def episode_summaries(ends: list[EpisodeEnd], record: Path) -> list[dict]:
             touchdown_tilt_deg=end.touchdown_tilt_deg,
             max_tilt_in_flight_deg=end.max_tilt_in_flight_deg,
             miss_distance_m=end.miss_distance_m,
+            miss_horizontal_m=end.miss_horizontal_m,
             fuel_used_kg=end.fuel_used_kg,
             stale_commands=end.stale_commands,
             rejected_commands=end.rejected_commands,
@@ -133,7 +134,10 @@ def print_summary(rows: list[dict], *, wall_s: float) -> None:
             f"{_fmt(r['touchdown_tilt_deg'], '.2f', ' deg')}"
         )
         print(f"  largest tilt        {_fmt(r['max_tilt_in_flight_deg'], '.1f', ' deg')} in flight")
-        print(f"  miss distance       {_fmt(r['miss_distance_m'], '.3f', ' m')}")
+        print(
+            f"  miss distance       {_fmt(r['miss_distance_m'], '.3f', ' m')} "
+            f"({_fmt(r.get('miss_horizontal_m'), '.3f', ' m')} horizontally)"
+        )
         print(
             f"  propellant used     {_fmt(r['fuel_used_kg'], '.1f', ' kg')}   planned "
             f"{_fmt(r['fuel_planned_kg'], '.1f', ' kg')}"
