@@ -4,10 +4,10 @@
 
 Writes into ``docs/`` (or ``--docs DIR``):
 
-- ``table2-<mode>-<profile>.png``: the campaign's summary figure, from its ``campaign.json`` and
-  the first line of its ``table2.md`` (which names the experiment);
-- ``<input set>-episode-<N>.png``: the episode figure of one episode, from that input set's
-  recording.
+- ``table2-<mode>-<profile>[-<gnc>].png``: the campaign's summary figure, from its
+  ``campaign.json`` and the first line of its ``table2.md`` (which names the experiment);
+- ``<input set>-episode-<N>[-<gnc>].png``: the episode figure of one episode, from that input
+  set's recording (``-<gnc>``: a GNC other than the paper's).
 
 Exit status: 0 when both were drawn, 2 when the folder, the input set or the episode is missing.
 """
@@ -28,13 +28,16 @@ def draw(campaign_dir: Path, docs: Path, input_set: str, episode: int) -> list[P
     from lander_analysis.figures import episode_figure
     from lander_analysis.recording import read_recording
     from lander_bringup.campaign import experiment_of, summary_figure
+    from lander_control.gnc import DEFAULT_GNC
     from lander_core.profile import DEFAULT_PROFILE
 
     summary = json.loads((campaign_dir / "campaign.json").read_text())
     header = (campaign_dir / "table2.md").read_text().splitlines()[0]
     args = experiment_of(summary)
     docs.mkdir(parents=True, exist_ok=True)
-    table = docs / f"table2-{args['mode']}-{args.get('profile') or DEFAULT_PROFILE}.png"
+    gnc = args.get("gnc") or DEFAULT_GNC
+    suffix = "" if gnc == DEFAULT_GNC else f"-{Path(gnc).stem}"  # the paper's GNC: no suffix
+    table = docs / f"table2-{args['mode']}-{args.get('profile') or DEFAULT_PROFILE}{suffix}.png"
     summary_figure(summary["rows"], table, header)
 
     record = campaign_dir / f"{input_set}.mcap"
@@ -44,7 +47,7 @@ def draw(campaign_dir: Path, docs: Path, input_set: str, episode: int) -> list[P
     if episode not in episodes:
         raise KeyError(f"{record.name} holds episodes {sorted(episodes)}, not {episode}")
     analysis = analyse_episode(episodes[episode], mcap=str(record))
-    figure = episode_figure(analysis, docs / f"{input_set}-episode-{episode}.png")
+    figure = episode_figure(analysis, docs / f"{input_set}-episode-{episode}{suffix}.png")
     return [table, figure]
 
 

@@ -33,7 +33,7 @@ guidance:                             # plan options, set on every scenario flow
                                       # asks for one (--tof searched|paper)
   terminal_descent:                   # the last metres straight down at a constant low speed
     gate_height_m: 2.0
-    speed_m_s: 0.4
+    speed_m_s: 0.28                   # touchdown at most 0.3 m/s; 0.4 burned 56-57 kg less
 profiles:                             # per vehicle profile
   paper:                              # min_on = rho_1: a trim by the upper thrusters costs kN
     control:

@@ -18,6 +18,8 @@ import numpy as np
 import pytest
 import yaml
 
+from lander_control.gnc import load_gnc
+
 pytestmark = pytest.mark.graph
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -263,8 +265,9 @@ def test_the_improved_gnc_lands_softly_in_the_graph(tmp_path, child_env):
     assert summary["gnc"] == "improved"
     (episode,) = summary["episodes"]
     assert episode["landed"] is True, episode["reason"]
-    # the judge's touchdown figures reach the summary: straight down at the planned 0.4 m/s
-    assert episode["touchdown_vertical_speed_m_s"] == pytest.approx(0.4, abs=0.05)
+    # the judge's touchdown figures reach the summary: straight down at the planned speed
+    planned = load_gnc("improved").terminal_descent.speed_m_s
+    assert episode["touchdown_vertical_speed_m_s"] == pytest.approx(planned, abs=0.05)
     assert episode["touchdown_horizontal_speed_m_s"] < 0.05
     assert episode["touchdown_tilt_deg"] < 3.0
     assert 0.0 < episode["max_tilt_in_flight_deg"] < 25.0
