@@ -73,8 +73,9 @@ from lander_guidance.search import (
     GuidancePlanner,
     GuidanceResult,
     Probe,
-    _with_descent,
     boundary_conflict,
+    result_of,
+    with_descent,
 )
 from lander_guidance.socp import (
     Objective,
@@ -562,31 +563,7 @@ class _ReplanRun:
         )
 
     def _result(self, sol: SocpSolution, status: GuidanceStatus, reason: str) -> GuidanceResult:
-        path = GuidancePath(
-            t_s=sol.t_s,
-            pos_world_m=sol.pos_world_m,
-            vel_world_m_s=sol.vel_world_m_s,
-            accel_thrust_m_s2=sol.accel_thrust_m_s2,
-            mass_kg=sol.mass_kg,
-            sigma_m_s2=sol.sigma_m_s2,
-            status=status,
-            fuel_kg=sol.fuel_kg,
-            message=reason,
-            gravity_m_s2=np.array(self.problem.gravity_m_s2, dtype=float),
-        )
-        return GuidanceResult(
-            status=status,
-            reason=reason,
-            path=path,
-            t_f_s=sol.t_f_s,
-            fuel_kg=sol.fuel_kg,
-            final_mass_kg=float(sol.mass_kg[-1]),
-            miss_distance_m=sol.miss_distance_m,
-            n_nodes=sol.n_nodes,
-            lossless_gap=sol.lossless_gap,
-            solver=sol.solver,
-            solver_note=sol.note,
-        )
+        return result_of(sol, status, reason, self.problem.gravity_m_s2)
 
 
 def _probe(sol: SocpSolution, objective: Objective) -> Probe:
@@ -732,7 +709,7 @@ class PathService:
         except (ValueError, ProblemError) as exc:
             return _invalid(f"problem: {exc}", wall0)
         result = replanner.search(state, t_gate, thrust_accel_m_s2)
-        return _with_descent(result, problem)
+        return with_descent(result, problem)
 
     def _replanner(self, problem: GuidanceProblem) -> Replanner:
         """The re-planner of ``problem``'s landing (made once; raises ValueError or

@@ -203,7 +203,7 @@ class GuidancePlanner:
             )
         run = _Run(self, solved, options, wall0)
         try:
-            result = _with_descent(run.execute(), problem)
+            result = with_descent(run.execute(), problem)
         except _Deadline:
             result = GuidanceResult(
                 GuidanceStatus.ERROR,
@@ -233,7 +233,7 @@ class GuidancePlanner:
         return result
 
 
-def _with_descent(result: GuidanceResult, problem: GuidanceProblem) -> GuidanceResult:
+def with_descent(result: GuidanceResult, problem: GuidanceProblem) -> GuidanceResult:
     """The result of the SOCP (to the gate) completed by the terminal descent of ``problem``."""
     if problem.terminal_descent is None or result.path is None:
         return result
@@ -495,31 +495,7 @@ class _Run:
 
     # -- results -------------------------------------------------------------------------
     def _result(self, sol: SocpSolution, status: GuidanceStatus, reason: str) -> GuidanceResult:
-        path = GuidancePath(
-            t_s=sol.t_s,
-            pos_world_m=sol.pos_world_m,
-            vel_world_m_s=sol.vel_world_m_s,
-            accel_thrust_m_s2=sol.accel_thrust_m_s2,
-            mass_kg=sol.mass_kg,
-            sigma_m_s2=sol.sigma_m_s2,
-            status=status,
-            fuel_kg=sol.fuel_kg,
-            message=reason,
-            gravity_m_s2=np.array(self.problem.gravity_m_s2, dtype=float),
-        )
-        return GuidanceResult(
-            status=status,
-            reason=reason,
-            path=path,
-            t_f_s=sol.t_f_s,
-            fuel_kg=sol.fuel_kg,
-            final_mass_kg=float(sol.mass_kg[-1]),
-            miss_distance_m=sol.miss_distance_m,
-            n_nodes=sol.n_nodes,
-            lossless_gap=sol.lossless_gap,
-            solver=sol.solver,
-            solver_note=sol.note,
-        )
+        return result_of(sol, status, reason, self.problem.gravity_m_s2)
 
     def _failure(self, sol: SocpSolution | None, t_f: float) -> GuidanceResult:
         if sol is not None and sol.status is SolveStatus.ERROR:
@@ -532,3 +508,34 @@ class _Run:
             f"the search found t_f = {t_f:.3f} s on the coarse grid but the final grid stays "
             "infeasible near it",
         )
+
+
+def result_of(
+    sol: SocpSolution, status: GuidanceStatus, reason: str, gravity_m_s2
+) -> GuidanceResult:
+    """The guidance result of a solved SOCP: its path (with ``gravity_m_s2``) and figures."""
+    path = GuidancePath(
+        t_s=sol.t_s,
+        pos_world_m=sol.pos_world_m,
+        vel_world_m_s=sol.vel_world_m_s,
+        accel_thrust_m_s2=sol.accel_thrust_m_s2,
+        mass_kg=sol.mass_kg,
+        sigma_m_s2=sol.sigma_m_s2,
+        status=status,
+        fuel_kg=sol.fuel_kg,
+        message=reason,
+        gravity_m_s2=np.array(gravity_m_s2, dtype=float),
+    )
+    return GuidanceResult(
+        status=status,
+        reason=reason,
+        path=path,
+        t_f_s=sol.t_f_s,
+        fuel_kg=sol.fuel_kg,
+        final_mass_kg=float(sol.mass_kg[-1]),
+        miss_distance_m=sol.miss_distance_m,
+        n_nodes=sol.n_nodes,
+        lossless_gap=sol.lossless_gap,
+        solver=sol.solver,
+        solver_note=sol.note,
+    )
