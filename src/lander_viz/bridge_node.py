@@ -55,6 +55,7 @@ class BridgeNode(Node):
             rest_propellant_fraction=SimConfig().rest_propellant_fraction,
         )
         self.path = None
+        self._path_start_s = 0.0  # episode time of the path's t_s = 0 (a re-plan starts later)
         self._target_m = np.asarray(run.scenario.target_pos_m, dtype=float)
         self._stamp = Time()
         self._thrust_total_n = math.nan
@@ -106,7 +107,7 @@ class BridgeNode(Node):
         in_flight = msg.phase in (FlightPhase.FLYING, FlightPhase.TOUCHDOWN)
         if self.path is not None and in_flight:
             tracking_msg = messages.tracking_msg(
-                tracking(state, self.path),
+                tracking(state, self.path, start_s=self._path_start_s),
                 episode=msg.episode,
                 tick=msg.tick,
                 t_s=msg.t_s,
@@ -148,6 +149,7 @@ class BridgeNode(Node):
             self._publish(topics.NAV_PATH, messages.nav_path_msg(None, msg.header.stamp))
             return
         self.path = path
+        self._path_start_s = float(getattr(msg, "start_time_s", 0.0))  # a re-plan's start
         self._target_m = np.asarray(path.pos_world_m[-1], dtype=float)
         self._publish(topics.NAV_PATH, messages.nav_path_msg(path, msg.header.stamp))
         self._publish_vehicle()

@@ -262,12 +262,13 @@ class Tracking:
         return float(np.linalg.norm(self.velocity_error_m_s))
 
 
-def tracking(state: VehicleState, path: GuidancePath) -> Tracking:
+def tracking(state: VehicleState, path: GuidancePath, *, start_s: float = 0.0) -> Tracking:
     """Errors of ``state`` against ``path`` with the analysis' own reference and attitude rules
-    (:mod:`lander_analysis.metrics`), so a plot agrees with the report."""
+    (:mod:`lander_analysis.metrics`), so a plot agrees with the report; ``start_s``: the episode
+    time of the path's first node (a re-plan's path starts in flight)."""
     from lander_analysis import metrics
 
-    t = np.array([state.t_s])
+    t = np.array([state.t_s - start_s])
     pos_ref = metrics.interpolate(path.t_s, path.pos_world_m, t)[0]
     vel_ref = metrics.interpolate(path.t_s, path.vel_world_m_s, t)[0]
     mass_ref = float(metrics.interpolate(path.t_s, path.mass_kg, t)[0])

@@ -169,3 +169,15 @@ def test_tracking_on_the_path_is_zero_and_an_offset_is_the_error():
     assert_allclose(e.position_error_m, [3.0, 4.0, 0.0])
     assert e.position_error_norm_m == pytest.approx(5.0)
     assert e.attitude_error_deg == pytest.approx(10.0)
+
+
+def test_a_path_that_starts_in_flight_is_read_at_the_time_since_its_start():
+    # a re-plan's node times count from its own start: at episode time 7 s on a path that
+    # started at 2 s, the reference is the path's t = 5 s (z = 50 m), not its t = 7 s (z = 30 m)
+    path = _path()
+    state = _state(t_s=7.0, pos_world_m=np.array([0.0, 0.0, 50.0]),
+                   vel_world_m_s=np.array([0.0, 0.0, -10.0]), mass_kg=1950.0)  # fmt: skip
+    late = tracking(state, path, start_s=2.0)
+    assert late.position_error_norm_m == pytest.approx(0.0)
+    assert late.mass_error_kg == pytest.approx(0.0)
+    assert tracking(state, path).position_error_norm_m > 1.0
