@@ -30,7 +30,7 @@ LONG_OR_LIVE = {
         "a campaign (minutes) with the ages of a campaign folder of the user's"
     ),
     ".venv/bin/python bringup/campaign.py --gnc": "a campaign of Table 2 (minutes)",
-    ".venv/bin/python tools/readme_table.py runs/campaign-...": "names a placeholder folder",
+    ".venv/bin/python bringup/campaign.py --profile": "a campaign of Table 2 (minutes)",
     "ROS_DOMAIN_ID=42": "looks at a running graph (the run's domain)",
     ".venv/bin/python -m lander_analysis report runs/RUN.mcap": "RUN.mcap is a placeholder",
     ".venv/bin/python -m lander_analysis recover runs/RUN.mcap": "RUN.mcap is a placeholder",
