@@ -107,7 +107,7 @@ def _mass_rate(ax, s: EpisodeSeries, r: EpisodeReport) -> None:
 
 def _attitude(ax, s: EpisodeSeries, r: EpisodeReport) -> None:
     t, angle = _flown(s, "attitude_error_deg")
-    ax.plot(t, angle, color="tab:purple", label="angle from upright")
+    ax.plot(t, angle, color="tab:purple", label="angle from the reference attitude")
     ax.set(title=f"attitude error angle (RMSE {r.rmse_attitude_deg:.2f} deg)", ylabel="deg")
     _time_axis(ax, s)
     _legend(ax)
