@@ -119,7 +119,10 @@ class LocalPool:
     def submit(self, job: Job) -> None:
         worker = next(w for w in self._workers if w["job"] is None)
         worker["job"] = job
-        worker["conn"].send(("run", job.to_dict()))
+        try:
+            worker["conn"].send(("run", job.to_dict()))
+        except (BrokenPipeError, OSError):
+            pass  # the worker died while idle: wait_events reports it lost, and the job is retried
 
     def wait_events(self):
         busy = [w for w in self._workers if w["job"] is not None]
