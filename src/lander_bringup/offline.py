@@ -172,13 +172,7 @@ class _Replanning:
 
     def before_tick(self, state: VehicleState, out: OfflineEpisode) -> None:
         c = self.controller
-        ref = c.last_detail.reference if c.last_detail is not None else None
-        ask = self.scheduler.due(
-            state.t_s, state.pos_world_m,
-            None if ref is None else ref.pos_world_m,
-            None if ref is None else ref.accel_world_m_s2,
-            c.estimator.gravity_m_s2, c.path_end_s,
-        )  # fmt: skip
+        ask = self.scheduler.due_for(c, state)
         if not math.isnan(self.scheduler.gate_passed_s):
             out.gate_closed_s = self.scheduler.gate_passed_s
         if ask is None:

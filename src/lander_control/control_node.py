@@ -318,15 +318,9 @@ class ControlNode(Node):
     def _maybe_replan(self, msg: LanderState, state) -> bool:
         """Send a re-plan from ``state`` if one is due (never waits); True when one was sent."""
         c = self.controller
-        ref = c.last_detail.reference if c.last_detail is not None else None
         if msg.phase != LanderState.PHASE_FLYING or not self._plan_client.service_is_ready():
             return False
-        ask = self._replan.due(
-            state.t_s, state.pos_world_m,
-            None if ref is None else ref.pos_world_m,
-            None if ref is None else ref.accel_world_m_s2,
-            c.estimator.gravity_m_s2, c.path_end_s,
-        )  # fmt: skip
+        ask = self._replan.due_for(c, state)
         if ask is None:
             return False
         request = replan_request(

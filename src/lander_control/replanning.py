@@ -145,6 +145,17 @@ class ReplanScheduler:
             self.gate_passed_s = float(t_s)
         return closed or not math.isnan(self.gate_passed_s)
 
+    def due_for(self, controller, state):
+        """:meth:`due` for ``state`` flown by ``controller`` (a ``LanderController``): its last
+        reference point, gravity and path end."""
+        ref = controller.last_detail.reference if controller.last_detail is not None else None
+        return self.due(
+            state.t_s, state.pos_world_m,
+            None if ref is None else ref.pos_world_m,
+            None if ref is None else ref.accel_world_m_s2,
+            controller.estimator.gravity_m_s2, controller.path_end_s,
+        )  # fmt: skip
+
     def due(
         self,
         t_s: float,
