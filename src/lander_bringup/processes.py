@@ -7,8 +7,10 @@ so even a ``kill -9`` of the bringup leaves no node running.
 A child that stops before the group stops it is *lost*: killed on purpose
 (:meth:`ProcessGroup.kill`, a fault), or dead by itself; :meth:`ProcessGroup.newly_lost` names
 each once. While the children run, the group notes the shared memory each one holds
-(:meth:`ProcessGroup.note_shm`); after the stop it removes what the lost ones and the ones it had
-to SIGKILL left behind, and only that (:meth:`ProcessGroup.clean_shm`, :mod:`lander_bringup.shm`).
+(:meth:`ProcessGroup.note_shm`); after the stop it removes what of that no live process holds any
+more (:meth:`ProcessGroup.clean_shm`, :mod:`lander_bringup.shm`): a lost child's, a SIGKILLed
+one's, and a child's that stopped on request but crashed on the way out (on a loaded machine a
+node's shutdown was seen to leave its participant's files behind).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -146,13 +149,14 @@ class ProcessGroup:
             if child.running:
                 child.shm |= shm.held_names(child.process.pid)
 
-    def clean_shm(self) -> tuple[list[str], dict[str, set[int]]]:
-        """After :meth:`stop`: remove the shared memory the lost children and the ones stopped by
-        SIGKILL left behind (what no live process holds); the removed names and those kept."""
-        noted: set[str] = set()
+    def clean_shm(self, also: Iterable[str] = ()) -> tuple[list[str], dict[str, set[int]]]:
+        """After :meth:`stop`: remove the shared memory any child was seen holding, and ``also``
+        (the starting process's own), that no live process holds; the removed names and those
+        kept. A child that closed its participant cleanly left none of it, so what is found is
+        what a lost, SIGKILLed or crashed child left behind."""
+        noted: set[str] = set(also)
         for child in self.children:
-            if child.lost or child.forced:
-                noted |= child.shm
+            noted |= child.shm
         return shm.remove_unheld(shm.unit_entries(noted))
 
     def stop(self, timeout_s: float = 10.0, order: list[str] | None = None) -> None:

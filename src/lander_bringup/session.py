@@ -20,6 +20,7 @@ at a moment of their choosing).
 
 from __future__ import annotations
 
+import os
 import signal
 import time
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from lander_bringup import shm
 from lander_bringup.orchestrator import EpisodeEnd, Orchestrator, SetupError
 from lander_bringup.processes import Child, ProcessGroup
 from lander_core.faults import Fault
@@ -305,13 +307,14 @@ def run_session(
         outcome.wall_time_s = time.monotonic() - start
         for s in (signal.SIGINT, signal.SIGTERM):
             signal.signal(s, signal.SIG_IGN)
+        own = shm.held_names(os.getpid())
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
         group.stop(order=STOP_ORDER)
         watch.find_lost(episode, None)
         outcome.lost = watch.lost
-        outcome.shm_removed, outcome.shm_kept = group.clean_shm()
+        outcome.shm_removed, outcome.shm_kept = group.clean_shm(also=own)
         for s, handler in previous.items():
             signal.signal(s, handler)
     if outcome.interrupted:
