@@ -41,6 +41,7 @@ from rclpy.node import Node
 from lander_analysis.mcap_record import McapRecordWriter, QosProfile, WriterConfig
 from lander_core.validate import ConfigError
 from lander_msgs_py import topics
+from lander_msgs_py.executors import GatheringExecutor
 from lander_msgs_py.node_main import run_node
 from lander_msgs_py.params import declare_from_file
 
@@ -169,6 +170,7 @@ class RecorderNode(Node):
 
         def on_message(data: bytes, info: dict, topic: str = topic) -> None:
             self._on_message(topic, data, info)
+            self._drain(topic)
 
         qos = topics.subscription_policy(offered).qos(SUBSCRIPTION_DEPTH)
         self._recorded[topic] = self.create_subscription(msg_type, topic, on_message, qos, raw=True)
@@ -179,6 +181,16 @@ class RecorderNode(Node):
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         publish_ns = info.get("source_timestamp") if isinstance(info, dict) else None
         self.writer.write(topic, data, time.time_ns(), publish_ns)
+
+    def _drain(self, topic: str) -> None:
+        """Write every further message ``topic`` has queued: the executor takes one per wait,
+        and it waits once per :data:`lander_msgs_py.executors.GATHER_S`."""
+        sub = self._recorded.get(topic)
+        if sub is None or isinstance(sub, _Unrecordable):
+            return
+        with sub.handle:
+            while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                self._on_message(topic, *taken)
 
     def _age_chunks(self) -> None:
         self.writer.flush_if_older(time.time_ns())
@@ -205,7 +217,7 @@ class _Unrecordable:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node(RecorderNode, "recorder", argv)
+    return run_node(RecorderNode, "recorder", argv, executor=GatheringExecutor)
 
 
 if __name__ == "__main__":

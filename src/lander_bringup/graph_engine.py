@@ -169,13 +169,12 @@ class GraphEngine:
         (a new one when they change: the bridge's are there only when it runs)."""
         if self._node is not None and self._links == links:
             return
-        from rclpy.executors import SingleThreadedExecutor
-
         from lander_bringup.orchestrator import Orchestrator
+        from lander_msgs_py.executors import GatheringExecutor
 
         self._close_orchestrator()
         self._node = Orchestrator(progress=False, run_token=self._run_token, links=links)
-        self._executor = SingleThreadedExecutor()
+        self._executor = GatheringExecutor()  # off the critical path: it follows the states
         self._executor.add_node(self._node)
         self._links = links
 

@@ -14,9 +14,12 @@ carries the refusal, so the simulator can end the episode without releasing the 
 
 After every tick it publishes a timing report on ``/lander/control/timing`` (``ControlTiming``:
 when the tick was due, how late it ran, how many ticks its timer dropped). On simulation time
-(``use_sim_time``, mode fast) it also reports each state received, each ``/clock`` message with
-no tick due and each guidance answer, so the simulator's clock can wait until the controller has
-done its work for the current instant (:mod:`lander_sim.fast_clock`).
+(``use_sim_time``, mode fast) it also reports the first state of an episode, each guidance
+answer, and a ``/clock`` message with no tick due when its last report did not say so already,
+so the simulator's clock can wait until the controller has done its work for the current
+instant (:mod:`lander_sim.fast_clock`); and a tick whose state has not arrived yet (the state of
+the latest simulator tick before it, :func:`lander_core.sim_time.expected_state_ns`) waits for
+it, so each tick acts on the state it would have had in realtime.
 
 With ``delay_compensation`` the state is predicted forward by the expected command age before
 the command is computed (:mod:`lander_control.delay`; the ages come from
@@ -53,6 +56,7 @@ from lander_control.delay import DelayCompensator
 from lander_control.gnc import load_gnc
 from lander_control.replanning import ReplanAsk, ReplanScheduler, ReplanSettings, Verdict
 from lander_core.problem import GuidanceProblem
+from lander_core.sim_time import expected_state_ns, rate_of_states
 from lander_core.types import FlightPhase, GuidanceStatus, RunMode
 from lander_msgs_py import rosenv, topics
 from lander_msgs_py.convert import (
@@ -145,6 +149,12 @@ class ControlNode(Node):
         self._timer = None
         self._next_due_ns: int | None = None  # when the timer is next due (controller's clock)
         self._handled_ns = 0  # every tick due at or before this has run
+        self._reported_next_due_ns: int | None = None  # next_due of the latest report
+        #: simulation time: the simulator's tick rate (learnt from its states), the previous
+        #: state's (clock time, tick), and a tick that waits for its state (its timing)
+        self._sim_hz: int | None = None
+        self._previous_state: tuple[int, int] | None = None
+        self._waiting_tick: tuple[int, int, int] | None = None
         self._requests_sent = self._requests_answered = 0
         self._guidance = (int(GuidanceStatus.ERROR), "no plan yet")  # what commands carry
         self._delay = (
@@ -179,7 +189,8 @@ class ControlNode(Node):
     # --- callbacks ----------------------------------------------------------------------------
 
     def _on_state(self, msg: LanderState) -> None:
-        if msg.episode != self._episode:
+        new_episode = msg.episode != self._episode
+        if new_episode:
             self._start_episode(msg)
         self._state_msg = msg
         self._state_time = self.get_clock().now()
@@ -188,7 +199,11 @@ class ControlNode(Node):
         if self.mode is RunMode.LOCKSTEP:
             self._answer_state()
         if self._sim_time:
-            self._report(ControlTiming.EVENT_STATE)
+            self._learn_sim_rate(msg)
+            if new_episode:
+                self._report(ControlTiming.EVENT_STATE)
+            if self._waiting_tick is not None and not self._state_due(self._waiting_tick[0]):
+                self._run_tick(*self._waiting_tick)
 
     def _on_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -197,6 +212,15 @@ class ControlNode(Node):
             now_ns, next_due_ns, self._next_due_ns, self._timer.timer_period_ns
         )
         self._next_due_ns = next_due_ns
+        if self._waiting_tick is not None:  # its state never came: it acts on the latest one
+            self._run_tick(*self._waiting_tick)
+        if self._sim_time and self._state_due(now_ns):
+            self._waiting_tick = (now_ns, due_ns, skipped)
+            return
+        self._run_tick(now_ns, due_ns, skipped)
+
+    def _run_tick(self, now_ns: int, due_ns: int, skipped: int) -> None:
+        self._waiting_tick = None
         self._tick_body()
         self._handled_ns = max(self._handled_ns, now_ns)
         self._report(
@@ -205,6 +229,25 @@ class ControlNode(Node):
             lateness_s=(now_ns - due_ns) * 1e-9,
             skipped=skipped,
         )
+
+    def _learn_sim_rate(self, msg: LanderState) -> None:
+        """Simulation time: the simulator's tick rate, from two consecutive states."""
+        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._sim_hz is None and self._previous_state is not None:
+            self._sim_hz = rate_of_states(*self._previous_state, t_ns, int(msg.tick))
+        self._previous_state = (t_ns, int(msg.tick))
+
+    def _state_due(self, t_ns: int) -> bool:
+        """Simulation time: a tick at ``t_ns`` must wait, as the state it acts on (that of the
+        simulator's latest tick before it) has not arrived yet while the one of the tick before
+        that has: the simulator is stepping on this clock. A state stream that is further
+        behind (it stopped, or it is not on this clock) is not waited for."""
+        msg = self._state_msg
+        if self._sim_hz is None or msg is None or msg.phase == LanderState.PHASE_ENDED:
+            return False
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        expected_ns = expected_state_ns(t_ns, self._sim_hz)
+        return expected_state_ns(expected_ns, self._sim_hz) <= stamp_ns < expected_ns
 
     def _tick_body(self) -> None:
         msg = self._state_msg
@@ -226,7 +269,8 @@ class ControlNode(Node):
         next_due_ns = self.get_clock().now().nanoseconds + self._timer.time_until_next_call()
         if next_due_ns > t_ns:
             self._handled_ns = max(self._handled_ns, t_ns)
-            self._report(ControlTiming.EVENT_CLOCK)
+            if next_due_ns != self._reported_next_due_ns:  # else the simulator knows already
+                self._report(ControlTiming.EVENT_CLOCK)
 
     def _on_applied(self, msg: AppliedThrust) -> None:
         if msg.episode == self._episode and msg.command_tick > 0:
@@ -422,7 +466,8 @@ class ControlNode(Node):
         out.lateness_s = float(lateness_s)
         out.handled_until = _time(self._handled_ns)
         if self._timer is not None:
-            out.next_due = _time(now.nanoseconds + self._timer.time_until_next_call())
+            self._reported_next_due_ns = now.nanoseconds + self._timer.time_until_next_call()
+            out.next_due = _time(self._reported_next_due_ns)
         out.requests_sent, out.requests_answered = self._requests_sent, self._requests_answered
         if self._replan is not None:
             out.replans = self._replan.counts.used

@@ -22,8 +22,10 @@ def run_node(
     args: list[str] | None = None,
     *,
     body: Callable[[object, object], int | None] | None = None,
+    executor: Callable[[], object] | None = None,
 ) -> int:
-    """Create the node with ``factory()`` and spin it on a SingleThreadedExecutor until stopped.
+    """Create the node with ``factory()`` and spin it on a SingleThreadedExecutor (or on
+    ``executor()``) until stopped.
 
     With ``body``, ``body(node, executor)`` runs instead of the endless spin (a tool that does
     one job and exits); its return value is the exit status (None: 0). A stop by signal is
@@ -35,7 +37,7 @@ def run_node(
 
     rclpy.init(args=args)
     node = None
-    executor = SingleThreadedExecutor()
+    executor = (executor or SingleThreadedExecutor)()
     status = 0
     try:
         node = factory()

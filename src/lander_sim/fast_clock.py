@@ -22,9 +22,16 @@ kinds of instant:
   tick before it;
 - a control tick between two simulator ticks: ``/clock`` is published at its due time.
 
-Before the clock moves past t, the controller must also have received the latest state and
-have no request outstanding (a guidance call costs no simulation time). The clock moves to the
-next of those instants, never further, and no faster than ``time_factor`` times the wall clock.
+Before the clock moves past t, the controller must also have seen the running episode (its
+first state: the controller then asks the guidance for a path) and have no request outstanding
+(a guidance call costs no simulation time). That a control tick acts on the latest state is the
+controller's side of the rule: on simulation time a tick whose state has not arrived yet waits
+for it (:func:`lander_core.sim_time.expected_state_ns`), so the clock needs no acknowledgement
+of every state. The clock moves to the next of those instants, never further, and no faster
+than ``time_factor`` times the wall clock.
+
+Nothing here polls: the node asks again when a report or a command arrives, and otherwise only
+at :attr:`FastClock.wake_s` (the rate limit's next move, or a deadline).
 
 If the controller does not report within ``deadline_s`` of wall time (``service_deadline_s``
 while a guidance request is outstanding, or before its first report arrived), the clock moves on
@@ -42,9 +49,8 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
-#: Control ticks this close before a simulator tick (ns) are taken as due at that tick, so that
-#: the nanosecond rounding of two 60 Hz grids does not double the /clock messages.
-MERGE_NS = 1_000
+from lander_core.sim_time import MERGE_NS, tick_time_ns
+
 #: Wall time by which a clock that fell behind its rate may catch up, s.
 CATCH_UP_S = 0.05
 
@@ -92,13 +98,8 @@ class Wait(enum.Enum):
     NO_REPORT = "no timing report from the controller"
     TICKS = "control ticks due not handled"
     COMMANDS = "commands published not received"
-    STATE = "latest state not received by the controller"
+    STATE = "the running episode not seen by the controller"
     REQUEST = "guidance request outstanding"
-
-
-def tick_time_ns(index: int, publish_hz: int) -> int:
-    """Time of simulator tick ``index`` on the clock, ns (exact: no drift over long runs)."""
-    return index * 1_000_000_000 // publish_hz
 
 
 class FastClock:
@@ -124,6 +125,9 @@ class FastClock:
         self.report: ControllerReport | None = None
         self.misses = 0  # deadline misses since the last reset_counts()
         self.last_miss: Wait | None = None
+        #: wall time at which :meth:`poll` may answer otherwise with no new report or command
+        #: (None: only a message can change it); set by every :meth:`poll` that returns None
+        self.wake_s: float | None = None
         self._due_wall_s: float | None = None  # wall time the last move was due
         self._blocked_since_s: float | None = None
         self._given_up_request = 0  # requests_sent value whose deadline already passed
@@ -154,7 +158,9 @@ class FastClock:
         return r.next_due_ns
 
     def poll(self, wall_s: float, sim: SimSide) -> Action | None:
-        """What to do now (None: wait; poll again on the next report, command or timer)."""
+        """What to do now (None: wait; poll again on the next report or command, or at
+        :attr:`wake_s`)."""
+        self.wake_s = None
         if self.tick_pending:
             blocked = self._blocked(sim, moving=False)
             if blocked is not None and not self._expired(wall_s, blocked, sim):
@@ -166,6 +172,7 @@ class FastClock:
             return None
         step_s = (self.target_ns - self.now_ns) * 1e-9 / self.time_factor
         if self._due_wall_s is not None and wall_s < self._due_wall_s + step_s:
+            self.wake_s = self._due_wall_s + step_s
             return None  # the barrier is clear; the rate limit is not
         self._blocked_since_s = None
         return Action.ADVANCE
@@ -201,24 +208,23 @@ class FastClock:
             return Wait.COMMANDS
         if not moving:
             return None
-        if sim.state_tick is not None and (r.episode, r.state_tick) != (
-            sim.episode,
-            sim.state_tick,
-        ):
+        if sim.state_tick is not None and r.episode != sim.episode:
             return Wait.STATE
         if r.busy and r.requests_sent != self._given_up_request:
             return Wait.REQUEST
         return None
 
     def _expired(self, wall_s: float, why: Wait, sim: SimSide) -> bool:
-        if self._blocked_since_s is None:
-            self._blocked_since_s = wall_s
-            self._reports_when_blocked = self._reports
-            return False
         # a guidance call, or a controller still joining (its first report), may take longer
         slow = why in (Wait.REQUEST, Wait.NO_REPORT)
         limit = self.service_deadline_s if slow else self.deadline_s
+        if self._blocked_since_s is None:
+            self._blocked_since_s = wall_s
+            self._reports_when_blocked = self._reports
+            self.wake_s = wall_s + limit
+            return False
         if wall_s - self._blocked_since_s < limit:
+            self.wake_s = self._blocked_since_s + limit
             return False
         if why is Wait.REQUEST and self.report is not None:
             self._given_up_request = self.report.requests_sent

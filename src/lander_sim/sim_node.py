@@ -77,8 +77,12 @@ from lander_sim.plant import command_expired, plant_for_scenario
 
 #: Warnings about refused or stale commands are logged at most this often (s, wall).
 WARN_PERIOD_S = 2.0
-#: Fast mode: the shortest period of the wall timer that paces the clock, s.
+#: Fast mode: the shortest period of the wall timer that paces the clock, s. It runs only while
+#: the clock waits for its rate (outside an episode, or faster than ``time_factor``); a clock
+#: waiting for the controller is moved by the controller's messages.
 MIN_POLL_S = 0.001
+#: Fast mode: how often a clock waiting for the controller looks at its deadline, s (wall).
+DEADLINE_POLL_S = 0.05
 #: Fast mode: the most clock moves one callback makes (callbacks stay short).
 MOVES_PER_CALLBACK = 4
 #: Phases in which an episode is running (the fast clock keeps in step with the controller).
@@ -210,7 +214,8 @@ class SimNode(Node):
         if self.mode is RunMode.REALTIME:
             self.create_timer(dt, self._on_tick)
         elif self.mode is RunMode.FAST:
-            self.create_timer(max(dt / self.time_factor, MIN_POLL_S), self._pump)
+            self._pace = self.create_timer(max(dt / self.time_factor, MIN_POLL_S), self._pump)
+            self.create_timer(DEADLINE_POLL_S, self._pump)
         else:
             self.create_timer(self.waiting_republish_s, self._on_waiting_timer)
 
@@ -415,9 +420,12 @@ class SimNode(Node):
         fast = self._fast
         if fast is None:
             return
+        waiting = False  # for the controller, not for the rate
         for _ in range(MOVES_PER_CALLBACK):
-            action = fast.poll(time.monotonic(), self._sim_side())
+            now_s = time.monotonic()
+            action = fast.poll(now_s, self._sim_side())
             if action is None:
+                waiting = fast.wake_s is None or fast.wake_s - now_s > DEADLINE_POLL_S
                 break
             if action is Action.ADVANCE:
                 self.clock_s = fast.advanced(time.monotonic()) * 1e-9
@@ -428,6 +436,10 @@ class SimNode(Node):
                 self._publish_state()
             elif self.phase in (FlightPhase.FLYING, FlightPhase.TOUCHDOWN):
                 self._advance()
+        if waiting and not self._pace.is_canceled():
+            self._pace.cancel()
+        elif not waiting and self._pace.is_canceled():
+            self._pace.reset()
         if fast.misses > self._misses_warned:
             self._misses_warned = fast.misses
             self._warn(

@@ -26,6 +26,7 @@ from lander_control.config import ControllerConfig  # noqa: E402
 from lander_control.control_node import ControlNode  # noqa: E402
 from lander_core.profile import load_profile  # noqa: E402
 from lander_core.scenario import load_scenario  # noqa: E402
+from lander_core.sim_time import tick_time_ns  # noqa: E402
 from lander_core.types import GuidancePath, GuidanceStatus, VehicleState  # noqa: E402
 from lander_msgs_py import topics  # noqa: E402
 from lander_msgs_py.convert import path_to_msg, state_to_msg  # noqa: E402
@@ -405,18 +406,18 @@ def test_on_sim_time_the_timing_reports_say_what_the_controller_has_done():
             )
             assert tick.period_s == pytest.approx(GAINS.period_s)
 
-        # A clock message with no tick due is done with at once: a CLOCK report.
+        # A clock message with no tick due, before the next tick the last report named: that
+        # report says so already, so none follows (the clock moves on with no round trip).
         n = len(reports)
         quarter_ns = clock.now_ns + period_ns // 4
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(quarter_ns, 10**9)
         clock.pub.publish(msg)
-        assert peers.graph.spin_until(
-            lambda: any(r.event == ControlTiming.EVENT_CLOCK for r in reports[n:])
-        ), "no report for a /clock message without a tick due"
-        (done,) = [r for r in reports[n:] if r.event == ControlTiming.EVENT_CLOCK]
-        assert _ns(done.handled_until) == quarter_ns and _ns(done.next_due) > quarter_ns
-        assert not [r for r in reports[n:] if r.event == ControlTiming.EVENT_TIMER]
+        control_clock = peers.control.get_clock()
+        assert peers.graph.spin_until(lambda: control_clock.now().nanoseconds == quarter_ns)
+        peers.graph.spin_until(lambda: len(reports) > n, 0.3)
+        assert reports[n:] == []
+        assert _ns(reports[-1].next_due) > quarter_ns
 
         # A clock that jumps three periods: the timer runs once and reports two ticks dropped.
         n = len(reports)
@@ -428,6 +429,70 @@ def test_on_sim_time_the_timing_reports_say_what_the_controller_has_done():
         (late,) = [r for r in reports[n:] if r.event == ControlTiming.EVENT_TIMER]
         assert late.skipped == 2
         assert late.lateness_s == pytest.approx(2.5 * period_ns * 1e-9, abs=1e-9)
+    finally:
+        peers.close()
+
+
+def test_on_sim_time_a_tick_waits_for_the_state_of_the_simulator_tick_before_it():
+    """States stamped on the simulator's 60 Hz grid: the controller learns the grid, and a tick
+    whose state (that of the latest simulator tick before it) has not arrived runs when it does,
+    on that state, as it would have in realtime."""
+    from lander_msgs.msg import ControlTiming
+
+    peers = Peers("fast", use_sim_time=True)
+    try:
+        reports: list[ControlTiming] = collect(peers.sim, ControlTiming, topics.TIMING.name)
+        clock = SimClock(peers)  # clock at (k + 1/2) periods: the tick acts on state k
+
+        def stamped(tick: int, phase: int) -> LanderState:
+            msg = state_msg(1, tick, R0, phase)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(tick_time_ns(tick, 60), 10**9)
+            return msg
+
+        def publish(tick: int, phase: int = LanderState.PHASE_FLYING) -> None:
+            peers.state_pub.publish(stamped(tick, phase))
+            control = peers.control
+            assert peers.graph.spin_until(
+                lambda: control._state_msg is not None and control._state_msg.tick == tick
+            )
+
+        publish(clock.step - 1, LanderState.PHASE_WAITING)
+        assert peers.graph.spin_until(
+            lambda: any(r.event == ControlTiming.EVENT_PLAN for r in reports)
+        ), "no plan"
+        publish(clock.step)  # two states on the grid: the rate is known
+        assert peers.control._sim_hz == 60
+        for _ in range(3):  # the simulator steps tick k + 1, then the clock moves past it
+            publish(clock.step + 1)
+            (cmd,) = clock.advance()
+            assert cmd.state_tick == clock.step
+        assert peers.graph.spin_until(
+            lambda: any(_ns(r.handled_until) == clock.now_ns for r in reports)
+        )  # the last tick's report is in
+        # The clock first this time: the tick waits, with no command and no TIMER report ...
+        n, m = len(peers.commands), len(reports)
+        clock.advance(wait_s=0.3)
+        assert peers.commands[n:] == []
+        assert [r for r in reports[m:] if r.event == ControlTiming.EVENT_TIMER] == []
+        # ... until its state is in: then it runs, on that state
+        waited_for = clock.step
+        peers.state_pub.publish(stamped(waited_for, LanderState.PHASE_FLYING))
+        assert peers.graph.spin_until(lambda: len(peers.commands) > n)
+        (cmd,) = peers.commands[n:]
+        assert cmd.state_tick == waited_for
+        assert peers.graph.spin_until(
+            lambda: any(r.event == ControlTiming.EVENT_TIMER for r in reports[m:])
+        )
+        (tick,) = [r for r in reports[m:] if r.event == ControlTiming.EVENT_TIMER]
+        assert _ns(tick.handled_until) == clock.now_ns and tick.state_tick == waited_for
+        # a state that never comes holds a tick only until the next one: it runs then, on the
+        # latest state, and so does the next (the states are two ticks behind: not waited for)
+        n = len(peers.commands)
+        clock.advance(wait_s=0.3)
+        assert peers.commands[n:] == []
+        clock.advance(wait_s=0.3)
+        assert peers.graph.spin_until(lambda: len(peers.commands) >= n + 2)
+        assert [c.state_tick for c in peers.commands[n:]] == [waited_for, waited_for]
     finally:
         peers.close()
 

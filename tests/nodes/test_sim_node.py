@@ -22,9 +22,10 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from lander_core.profile import load_profile  # noqa: E402
+from lander_core.sim_time import expected_state_ns  # noqa: E402
 from lander_msgs_py import topics  # noqa: E402
 from lander_msgs_py.convert import time_s  # noqa: E402
-from lander_sim.sim_node import SimNode  # noqa: E402
+from lander_sim.sim_node import DEADLINE_POLL_S, SimNode  # noqa: E402
 from tests.nodes.helpers import Graph, call, collect  # noqa: E402
 
 pytestmark = pytest.mark.node
@@ -290,9 +291,11 @@ def test_free_running_fast_mode_publishes_clock_in_steps_of_one_tick(make_peers,
     time_factor = 4.0
     # this fake controller sends no timing reports: the clock runs free of the controller
     p = make_peers(drop_scenario, "fast", time_factor=time_factor, fast_barrier=False)
-    # one tick of simulation time per 1/(60 x time factor) s of a wall timer
-    (timer,) = list(p.sim.timers)
-    assert timer.timer_period_ns == pytest.approx(PUBLISH_DT_S / time_factor * 1e9, abs=1.0)
+    # one tick of simulation time per 1/(60 x time factor) s of a wall timer (the other timer,
+    # far slower, looks at the controller's deadline)
+    periods = sorted(t.timer_period_ns for t in p.sim.timers)
+    assert periods[0] == pytest.approx(PUBLISH_DT_S / time_factor * 1e9, abs=1.0)
+    assert periods[1:] == [round(DEADLINE_POLL_S * 1e9)]
     clock = collect(p.peer, Clock, topics.CLOCK.name)
     assert p.graph.spin_until(lambda: p.peer.count_publishers(topics.CLOCK.name) > 0)
     assert p.reset(1).success
@@ -453,7 +456,9 @@ class SlowController:
     """A fake controller that takes ``work_s`` of wall time per control tick: at most one
     /clock message is handled per period of a wall timer (older ones are dropped, as a late
     timer drops ticks). It answers each handled clock with a command from the latest state and
-    a timing report, and each state with a STATE report, as the control node does."""
+    a timing report, and the first state of an episode with a STATE report; a clock whose state
+    (that of the simulator tick before it) has not arrived waits for it, as the control node
+    does."""
 
     TICK_NS = 10**9 // 60  # a 60 Hz controller; the simulator merges it with its own tick
 
@@ -479,13 +484,21 @@ class SlowController:
         self.pending_ns = msg.clock.sec * 10**9 + msg.clock.nanosec
 
     def _on_state(self, msg: LanderState) -> None:
+        self.state = msg
         if msg.episode != self.episode:
             self.episode, self.tick = msg.episode, 0
-        self.state = msg
-        self._report(self.msg_type.EVENT_STATE)
+            self._report(self.msg_type.EVENT_STATE)
+
+    def _state_due(self, now_ns: int) -> bool:
+        s = self.state
+        if s is None or s.phase == LanderState.PHASE_ENDED:
+            return False
+        stamp_ns = s.header.stamp.sec * 10**9 + s.header.stamp.nanosec
+        expected_ns = expected_state_ns(now_ns, 60)
+        return expected_state_ns(expected_ns, 60) <= stamp_ns < expected_ns
 
     def _work(self) -> None:
-        if self.pending_ns is None or self.silent:
+        if self.pending_ns is None or self.silent or self._state_due(self.pending_ns):
             return
         now_ns, self.pending_ns = self.pending_ns, None
         s = self.state
@@ -557,20 +570,20 @@ def test_free_running_fast_mode_flies_the_slow_controller_s_commands_late(
 def test_a_silent_controller_lets_the_clock_move_only_at_the_deadline_and_it_is_counted(
     make_peers, drop_scenario
 ):
-    p, slow = _fast_peers(make_peers, drop_scenario, barrier_deadline_s=0.25)
+    p, slow = _fast_peers(make_peers, drop_scenario, barrier_deadline_s=0.8)
     clock = collect(p.peer, Clock, topics.CLOCK.name)
     assert p.reset(1).success
     assert p.graph.spin_until(lambda: any(s.tick >= 3 for s in p.states), 20)
     slow.silent = True
-    p.spin_for(0.3)  # whatever was in flight settles
+    p.spin_for(0.15)  # whatever was in flight settles
     n_clock, n_states = len(clock), len(p.states)
-    p.spin_for(1.4)
-    moved = len(clock) - n_clock
-    # At each deadline the clock moves (counted); a controller that sent no report during the
-    # whole wait is then not waited for until its next report (this one reports every state it
-    # gets, so after one free move it is waited for again). Running free at x50 would be
-    # 1.4 * 50 * 60 = 4200 moves: the clock still waits nearly all the time.
-    assert 1 <= moved < 0.05 * 1.4 * 50 * 60
+    p.spin_for(0.35)
+    # within the deadline the clock waits for the tick that was due
+    assert len(clock) == n_clock and len(p.states) == n_states
+    p.spin_for(1.0)
+    # at the deadline it moves on, counted; a controller that sent nothing during the whole
+    # wait is then taken as gone and not waited for until it reports again
+    assert len(clock) > n_clock
     slow.silent = False
     assert p.graph.spin_until(lambda: any(s.phase == LanderState.PHASE_ENDED for s in p.states), 60)
     p.spin_for(0.2)

@@ -66,11 +66,13 @@ def test_in_an_episode_the_clock_waits_for_the_controller_at_each_instant():
     arrived = SimSide(running=True, episode=1, state_tick=0, command_tick=1)
     assert c.poll(0.0, arrived) is Action.TICK
     c.ticked()
-    # the step published state 1: the clock moves on only once the controller has it
+    # the step published state 1; the clock does not wait for the controller to have it (a
+    # control tick waits for its own state: lander_core.sim_time.expected_state_ns)
     stepped = SimSide(running=True, episode=1, state_tick=1, command_tick=1)
-    assert c.poll(0.0, stepped) is None
-    c.on_report(report(TICK_NS, command_tick=1, state_tick=1))
+    assert c._blocked(stepped, moving=True) is None
     assert c.poll(0.0, stepped) is None  # ready, but a step of wall time per 1000 is not up
+    step_s = (tick_time_ns(2, HZ) - TICK_NS) * 1e-9 / 1000.0
+    assert c.wake_s == pytest.approx(step_s)  # when to ask again with nothing new
     assert c.poll(1.0, stepped) is Action.ADVANCE and c.target_ns == tick_time_ns(2, HZ)
 
 
@@ -90,12 +92,15 @@ def test_a_control_tick_between_two_simulator_ticks_gets_its_own_instant():
     assert c.target_ns == tick_time_ns(2, HZ)
 
 
-def test_a_report_of_an_earlier_episode_or_state_holds_the_clock():
+def test_a_report_of_an_earlier_episode_holds_the_clock():
     c = clock()
     c.on_report(report(0, episode=1, state_tick=7))
     new_episode = SimSide(running=True, episode=2, state_tick=0, command_tick=0)
     assert c.poll(0.0, new_episode) is None
     assert c._blocked(new_episode, moving=True) is Wait.STATE
+    # a later state of the same episode does not: the controller's ticks wait for theirs
+    later = SimSide(running=True, episode=1, state_tick=9, command_tick=0)
+    assert c._blocked(later, moving=True) is None
 
 
 def test_the_clock_moves_on_at_the_deadline_and_counts_the_miss():
@@ -104,7 +109,9 @@ def test_the_clock_moves_on_at_the_deadline_and_counts_the_miss():
     c.poll(0.0, FLYING)
     c.advanced(0.0)
     assert c.poll(0.1, FLYING) is None  # the control tick at the first instant did not run
+    assert c.wake_s == pytest.approx(0.1 + DEADLINE_S)  # asked again then at the latest
     assert c.poll(0.1 + DEADLINE_S - 0.01, FLYING) is None
+    assert c.wake_s == pytest.approx(0.1 + DEADLINE_S)
     assert c.poll(0.1 + DEADLINE_S, FLYING) is Action.TICK
     assert (c.misses, c.last_miss) == (1, Wait.TICKS)
     c.reset_counts()
