@@ -170,11 +170,11 @@ class GraphEngine:
         if self._node is not None and self._links == links:
             return
         from lander_bringup.orchestrator import Orchestrator
-        from lander_msgs_py.executors import GatheringExecutor
+        from lander_msgs_py.executors import BRINGUP_GATHER_S, GatheringExecutor
 
         self._close_orchestrator()
         self._node = Orchestrator(progress=False, run_token=self._run_token, links=links)
-        self._executor = GatheringExecutor()  # off the critical path: it follows the states
+        self._executor = GatheringExecutor(gather_s=BRINGUP_GATHER_S)  # it follows the latest state
         self._executor.add_node(self._node)
         self._links = links
 

@@ -126,7 +126,8 @@ class Orchestrator(Node):
         self._last_progress = 0.0
         self._plan_client = topics.client(self, topics.PLAN_PATH)
         self._reset_client = topics.client(self, topics.RESET)
-        topics.subscription(self, topics.STATE, self._on_state)
+        # the latest state is all it looks at: older unread ones are let go unread
+        topics.subscription(self, topics.STATE, self._on_state, depth=1)
         topics.subscription(self, topics.STATUS, self._on_status)
 
     def _on_state(self, msg: LanderState) -> None:

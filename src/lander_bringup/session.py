@@ -35,7 +35,7 @@ from lander_bringup.orchestrator import EpisodeEnd, Orchestrator, SetupError
 from lander_bringup.processes import Child, ProcessGroup
 from lander_core.faults import Fault
 from lander_core.types import FlightPhase
-from lander_msgs_py.executors import GatheringExecutor
+from lander_msgs_py.executors import BRINGUP_GATHER_S, GatheringExecutor
 
 #: Stop order: the controller first, the recorder last so it keeps everything up to the end.
 STOP_ORDER = ["control", "sim", "guidance", "recorder"]
@@ -256,7 +256,7 @@ def run_session(
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = Orchestrator(progress=not args.quiet, run_token=run_token, links=links)
-    executor = GatheringExecutor()  # off the critical path: it follows the states
+    executor = GatheringExecutor(gather_s=BRINGUP_GATHER_S)  # it follows the latest state
     executor.add_node(node)
     episode = 0
     try:

@@ -12,9 +12,13 @@ from __future__ import annotations
 
 __all__ = ["MERGE_NS", "expected_state_ns", "rate_of_states", "tick_time_ns"]
 
-#: Control ticks this close before a simulator tick (ns) are taken as due at that tick, so that
-#: the nanosecond rounding of two 60 Hz grids does not double the /clock messages.
-MERGE_NS = 1_000
+#: Control ticks this close before a simulator tick (ns) are taken as due at that tick. A 60 Hz
+#: rclpy timer's period is a whole 16,666,666 ns, the simulator's ticks are 16,666,666.67 ns
+#: apart on average, so a controller started in phase with the simulator drifts ahead of it by
+#: 0.67 ns per tick (16 us over a campaign of 20 episodes); without the merge every tick would
+#: take two /clock messages for one instant. A control tick just before a simulator tick and
+#: one at it act on the same state (the one before), so the merge changes no command.
+MERGE_NS = 1_000_000
 
 
 def tick_time_ns(index: int, publish_hz: int) -> int:

@@ -20,11 +20,14 @@ import time
 
 from rclpy.executors import SingleThreadedExecutor
 
-__all__ = ["GATHER_S", "GatheringExecutor"]
+__all__ = ["BRINGUP_GATHER_S", "GATHER_S", "GatheringExecutor"]
 
 #: Wall time messages gather before each wait, s: far less than anything waits for these
 #: nodes, and far less than their queues hold at several hundred messages a second.
 GATHER_S = 0.004
+#: The same for a bringup that follows the latest state only (its episode loop turns once per
+#: wait): it looks at the flight 50 times a second.
+BRINGUP_GATHER_S = 0.02
 
 
 class GatheringExecutor(SingleThreadedExecutor):

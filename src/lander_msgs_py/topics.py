@@ -109,9 +109,13 @@ def publisher(node, topic: Topic):
     return node.create_publisher(topic.msg_type(), topic.name, topic.qos())
 
 
-def subscription(node, topic: Topic, callback, **kwargs):
-    """A subscription of ``node`` to ``topic``, with the topic's type and QoS."""
-    return node.create_subscription(topic.msg_type(), topic.name, callback, topic.qos(), **kwargs)
+def subscription(node, topic: Topic, callback, *, depth: int | None = None, **kwargs):
+    """A subscription of ``node`` to ``topic``, with the topic's type and QoS (``depth``: keep
+    only that many unread messages, for a subscriber that wants the latest only)."""
+    qos = topic.qos()
+    if depth is not None:
+        qos = QosPolicy(reliable=True, latched=topic.latched).qos(depth)
+    return node.create_subscription(topic.msg_type(), topic.name, callback, qos, **kwargs)
 
 
 def client(node, service: Service):

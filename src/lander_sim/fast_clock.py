@@ -41,7 +41,8 @@ experiment. A controller that sent no report at all during such a wait is taken 
 (:attr:`FastClock.absent`): the clock runs free until its next report, so a stopped controller
 costs one deadline, not one per step, and the simulator's own rule for a flight without
 commands can end the episode. Outside an episode (no vehicle waiting or flying) the clock runs
-free.
+free, at no more than :data:`IDLE_TIME_FACTOR` (between two episodes nothing is simulated, and
+at ``time_factor`` the controller would tick hundreds of times for nothing in every pause).
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ from dataclasses import dataclass
 
 from lander_core.sim_time import MERGE_NS, tick_time_ns
 
+#: The clock's largest rate outside an episode (with the barrier on), simulated s per wall s.
+IDLE_TIME_FACTOR = 1.0
 #: Wall time by which a clock that fell behind its rate may catch up, s.
 CATCH_UP_S = 0.05
 
@@ -116,6 +119,7 @@ class FastClock:
     ) -> None:
         self.publish_hz = int(publish_hz)
         self.time_factor = float(time_factor)
+        self._factor = self.time_factor  # the rate the clock keeps to now
         self.deadline_s = float(deadline_s)
         self.service_deadline_s = float(service_deadline_s)
         self.barrier = barrier
@@ -170,7 +174,9 @@ class FastClock:
         blocked = self._blocked(sim, moving=True)
         if blocked is not None and not self._expired(wall_s, blocked, sim):
             return None
-        step_s = (self.target_ns - self.now_ns) * 1e-9 / self.time_factor
+        idle = self.barrier and not sim.running
+        self._factor = min(self.time_factor, IDLE_TIME_FACTOR) if idle else self.time_factor
+        step_s = (self.target_ns - self.now_ns) * 1e-9 / self._factor
         if self._due_wall_s is not None and wall_s < self._due_wall_s + step_s:
             self.wake_s = self._due_wall_s + step_s
             return None  # the barrier is clear; the rate limit is not
@@ -180,7 +186,7 @@ class FastClock:
     def advanced(self, wall_s: float) -> int:
         """The clock was published at :attr:`target_ns` at ``wall_s``; returns that time."""
         target = self.target_ns
-        step_s = (target - self.now_ns) * 1e-9 / self.time_factor
+        step_s = (target - self.now_ns) * 1e-9 / self._factor
         if self._due_wall_s is None:
             self._due_wall_s = wall_s
         else:  # on schedule; a lag is made up by at most CATCH_UP_S, so there are no bursts

@@ -6,6 +6,7 @@ import pytest
 
 from lander_sim.fast_clock import (
     CATCH_UP_S,
+    IDLE_TIME_FACTOR,
     MERGE_NS,
     Action,
     ControllerReport,
@@ -42,14 +43,16 @@ def test_tick_times_are_exact_nanoseconds_without_drift():
     assert tick_time_ns(60 * 3600, 60) == 3600 * 10**9  # an hour later, still exact
 
 
-def test_outside_an_episode_the_clock_runs_free_one_tick_at_a_time():
-    c = clock()
+def test_outside_an_episode_the_clock_runs_free_one_tick_at_a_time_in_realtime():
+    c = clock()  # a time factor of 1000 in an episode
     idle = SimSide(running=False, episode=0, state_tick=None, command_tick=0)
     assert c.poll(0.0, idle) is Action.ADVANCE
     assert c.advanced(0.0) == TICK_NS and c.tick_pending
     assert c.poll(0.0, idle) is Action.TICK
     c.ticked()
-    assert c.poll(1.0, idle) is Action.ADVANCE and c.target_ns == tick_time_ns(2, HZ)
+    step_s = (tick_time_ns(2, HZ) - TICK_NS) * 1e-9 / IDLE_TIME_FACTOR
+    assert c.poll(0.9 * step_s, idle) is None and c.wake_s == pytest.approx(step_s)
+    assert c.poll(step_s, idle) is Action.ADVANCE and c.target_ns == tick_time_ns(2, HZ)
 
 
 def test_in_an_episode_the_clock_waits_for_the_controller_at_each_instant():
@@ -137,14 +140,14 @@ def test_a_guidance_request_holds_the_clock_up_to_the_service_deadline_once():
 def test_the_clock_keeps_to_its_rate_and_makes_up_a_short_lag_only():
     factor = 2.0
     step_s = TICK_NS * 1e-9 / factor
-    c = clock(time_factor=factor)
-    idle = SimSide(running=False, episode=0, state_tick=None, command_tick=0)
+    c = clock(time_factor=factor, barrier=False)  # in an episode, the rate limit alone
+    flying = FLYING
 
     def move(wall_s: float) -> bool:
-        if c.poll(wall_s, idle) is not Action.ADVANCE:
+        if c.poll(wall_s, flying) is not Action.ADVANCE:
             return False
         c.advanced(wall_s)
-        assert c.poll(wall_s, idle) is Action.TICK
+        assert c.poll(wall_s, flying) is Action.TICK
         c.ticked()
         return True
 
