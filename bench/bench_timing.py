@@ -1,13 +1,19 @@
 """The scheduling each mode gives, side by side: fly one scenario in several modes of the node
 graph (``run_all.py``, one after the other) and print, per run, the command-age distribution,
 the controller's deadline misses, the fast clock's deadline misses, stale ticks, the effective
-rate (simulated s per wall s) and, in realtime, the simulator's lateness.
+rate (simulated s per wall s), in realtime the simulator's lateness, and what the run cost: the
+CPU time of all its processes (run_all and every node) per episode, and its wall time per
+episode, start-up included.
 
     .venv/bin/python bench/bench_timing.py --scenario table2-1 --episodes 2
     .venv/bin/python bench/bench_timing.py --runs realtime fast:10 fast:20 free:10 lockstep
 
 A run is ``MODE`` or ``MODE:RATE``; ``free:RATE`` is fast mode with the clock running free of the
-controller (``--free-clock``), as it did before the clock waited. Start two busy processes first
+controller (``--free-clock``), as it did before the clock waited. ``--baseline DIR`` flies every
+run a second time, just after, from the checkout in DIR (another revision of this project, with
+its own ``src`` and ``config``, on this environment's interpreter and interfaces), so the two are
+measured side by side under the same load. The runs leave the bridge out, as campaigns do.
+Start two busy processes first
 (``python3 -c 'while 1: pass' &`` twice) to see what a loaded machine does to each.
 """
 
@@ -15,9 +21,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,12 +35,12 @@ sys.path.insert(0, str(ROOT / "src"))
 from lander_analysis.timing import figures_of_histogram, merge_histograms  # noqa: E402
 
 
-def run(spec: str, args, folder: Path) -> dict:
+def run(spec: str, args, folder: Path, tree: Path = ROOT) -> dict:
     mode, _, rate = spec.partition(":")
     argv = [
-        sys.executable, str(ROOT / "bringup" / "run_all.py"), "--scenario", args.scenario,
+        sys.executable, str(tree / "bringup" / "run_all.py"), "--scenario", args.scenario,
         "--episodes", str(args.episodes), "--summary-json", str(folder / f"{spec}.json"),
-        "--record", str(folder / f"{spec.replace(':', '_')}.mcap"), "--quiet",
+        "--record", str(folder / f"{spec.replace(':', '_')}.mcap"), "--quiet", "--no-bridge",
     ]  # fmt: skip
     if mode == "free":
         argv += ["--mode", "fast", "--free-clock"]
@@ -39,9 +48,18 @@ def run(spec: str, args, folder: Path) -> dict:
         argv += ["--mode", mode]
     if rate:
         argv += ["--rate", rate]
-    subprocess.run(argv, capture_output=True, text=True, check=False)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall0 = time.monotonic()
+    env = None
+    if tree != ROOT:  # the other checkout's sources first
+        env = {**os.environ, "PYTHONPATH": str(tree / "src")}
+    subprocess.run(argv, capture_output=True, text=True, check=False, cwd=tree, env=env)
+    wall_s = time.monotonic() - wall0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # run_all and the nodes it reaped
+    cpu_s = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     path = folder / f"{spec}.json"
-    return json.loads(path.read_text()) if path.is_file() else {"episodes": []}
+    summary = json.loads(path.read_text()) if path.is_file() else {"episodes": []}
+    return {**summary, "_cpu_s": cpu_s, "_wall_s": wall_s}
 
 
 def line(spec: str, summary: dict) -> str:
@@ -65,6 +83,8 @@ def line(spec: str, summary: dict) -> str:
         f"  clock misses {total('clock_deadline_misses')}  stale {total('stale_ticks')}"
         f"  rate x{sum(rates) / max(len(rates), 1):.2f}"
         + (f"  behind {sum(late) / len(late):.2f} s" if late else "")
+        + f"  CPU {summary['_cpu_s'] / len(eps):.1f} s, wall {summary['_wall_s'] / len(eps):.1f} s"
+        " per episode"
     )
 
 
@@ -76,12 +96,20 @@ def main(argv: list[str] | None = None) -> int:
         "--runs", nargs="+", default=["realtime", "fast:10", "fast:20", "free:10", "lockstep"]
     )
     p.add_argument("--out", type=Path, default=None, help="keep the recordings here")
+    p.add_argument("--baseline", type=Path, default=None,
+                   help="also fly every run from this checkout, right after")  # fmt: skip
     args = p.parse_args(argv)
+    if args.baseline is not None and not (args.baseline / "bringup" / "run_all.py").is_file():
+        p.error(f"--baseline: {args.baseline} is not a checkout of this project")
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.out or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         for spec in args.runs:
             print(line(spec, run(spec, args, folder)), flush=True)
+            if args.baseline is not None:
+                (folder / "baseline").mkdir(exist_ok=True)
+                base = run(spec, args, folder / "baseline", args.baseline.resolve())
+                print(line(f"{spec} (baseline)", base), flush=True)
     return 0
 
 

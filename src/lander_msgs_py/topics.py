@@ -15,6 +15,13 @@ Two kinds of topic, one QoS each:
 A tool that subscribes to a topic it does not own (the recorder, ``lander-topic``) or republishes
 one (the replay) cannot know the QoS in advance: it adapts to what the publishers offer, with
 :func:`subscription_policy` and :func:`publisher_policy`.
+
+The graph's own publishers and subscriptions (:func:`publisher`, :func:`subscription`) are made
+without rclpy's default QoS-event handlers (a warning on an incompatible QoS or type): their QoS
+is this module's on both ends, and each handler is one more entity rclpy's executor adds to its
+wait set on every wait, in Python; two per endpoint made about a quarter of the simulator's and
+the controller's CPU per simulator tick in fast mode. A tool meeting foreign endpoints asks for
+them (``qos_warnings=True``).
 """
 
 from __future__ import annotations
@@ -104,17 +111,29 @@ def names(topics: Sequence[Topic]) -> tuple[str, ...]:
     return tuple(t.name for t in topics)
 
 
-def publisher(node, topic: Topic):
-    """A publisher of ``topic`` on ``node``, with the topic's type and QoS."""
-    return node.create_publisher(topic.msg_type(), topic.name, topic.qos())
+def publisher(node, topic: Topic, *, qos_warnings: bool = False):
+    """A publisher of ``topic`` on ``node``, with the topic's type and QoS (and rclpy's default
+    QoS-event warnings only with ``qos_warnings``: see the module doc)."""
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    events = None if qos_warnings else PublisherEventCallbacks(use_default_callbacks=False)
+    return node.create_publisher(topic.msg_type(), topic.name, topic.qos(), event_callbacks=events)
 
 
-def subscription(node, topic: Topic, callback, *, depth: int | None = None, **kwargs):
+def subscription(
+    node, topic: Topic, callback, *, depth: int | None = None, qos_warnings: bool = False, **kwargs
+):
     """A subscription of ``node`` to ``topic``, with the topic's type and QoS (``depth``: keep
-    only that many unread messages, for a subscriber that wants the latest only)."""
+    only that many unread messages, for a subscriber that wants the latest only; rclpy's default
+    QoS-event warnings only with ``qos_warnings``)."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
     qos = topic.qos()
     if depth is not None:
         qos = QosPolicy(reliable=True, latched=topic.latched).qos(depth)
+    if not qos_warnings:
+        quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
+        kwargs.setdefault("event_callbacks", quiet)
     return node.create_subscription(topic.msg_type(), topic.name, callback, qos, **kwargs)
 
 
