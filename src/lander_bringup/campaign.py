@@ -38,6 +38,7 @@ import dataclasses
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -731,6 +732,9 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.monotonic()
     pool = None
+    # SIGTERM ends a campaign as Ctrl-C does: its workers and their graphs are stopped, the run
+    # is recorded as interrupted, and --resume finishes it (else the workers went on flying)
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         if pending:
             pool = make_pool(
@@ -742,6 +746,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             dispatch(pool, pending, on_result, retries=execution["retries"])
     except KeyboardInterrupt:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one does not cut the clean-up
         if pool is not None:
             pool.close(kill=True)
         _record_run(store, execution, time.monotonic() - start, interrupted=True)
@@ -757,6 +762,8 @@ def main(argv: list[str] | None = None) -> int:
             pool.close(kill=True)
         print(f"campaign: {exc}", file=sys.stderr)
         return EXIT_SETUP
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     if pool is not None:
         pool.close()
     wall = _record_run(store, execution, time.monotonic() - start, interrupted=False)
@@ -790,6 +797,10 @@ def _prepare(args) -> tuple[ResultStore, dict, list[Job], dict]:
         write_scenario(job, store.folder)
     store.write_plan(options, jobs, runs=[])
     return store, options, jobs, execution
+
+
+def _terminated(signum, frame) -> None:
+    raise KeyboardInterrupt  # the campaign's interrupted path
 
 
 def _record_run(store: ResultStore, execution: dict, wall_s: float, *, interrupted: bool) -> float:

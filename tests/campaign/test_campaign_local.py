@@ -10,6 +10,8 @@ import os
 import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 from campaign_helpers import (
@@ -98,8 +100,10 @@ def test_the_improved_gnc_flies_each_draw_as_the_offline_runner_flies_it(referen
         assert {row["gnc"] for row in csv.DictReader(stream)} == {"improved"}
 
 
-def test_an_interrupted_campaign_resumes_without_flying_a_finished_job(reference, child_env,
-                                                                       tmp_path):  # fmt: skip
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_an_interrupted_campaign_resumes_without_flying_a_finished_job(
+    reference, child_env, tmp_path, signame
+):
     _, uninterrupted = reference
     folder = tmp_path / "campaign"
     argv = campaign_argv(*ENVELOPE, "--episodes", "4", "--jobs", "1", "--out", str(folder))
@@ -107,13 +111,21 @@ def test_an_interrupted_campaign_resumes_without_flying_a_finished_job(reference
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
         wait_for(lambda: len(list((folder / "results").glob("*.json"))) >= 1, 240, "a result")
-        proc.send_signal(signal.SIGINT)  # Ctrl-C
+        helpers = descendants(proc.pid)  # its worker, flying the next job
+        assert helpers
+        proc.send_signal(getattr(signal, signame))  # Ctrl-C, or a stop from outside
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, err[-2000:]
     assert "--resume" in err
+    deadline = time.monotonic() + 10.0  # the campaign waits for its workers; give the rest time
+    while (left := [p for p in helpers if Path(f"/proc/{p}").exists()]) and (
+        time.monotonic() < deadline
+    ):
+        time.sleep(0.2)
+    assert left == [], [cmdline(p) for p in left]
     first = {p.name: p.read_bytes() for p in (folder / "results").glob("*.json")}
     assert 1 <= len(first) < 4
 
