@@ -60,6 +60,8 @@ class BridgeNode(Node):
         self._stamp = Time()
         self._thrust_total_n = math.nan
         self._residual_q_n = math.nan
+        self._q_ref: np.ndarray | None = None  # attitude reference of the latest command
+        self._command_episode = -1
         self._last: dict[str, float] = {}  # wall time of each stream's last message
 
         self._pubs = {t.name: topics.publisher(self, t) for t in topics.VIEW_TOPICS}
@@ -107,7 +109,7 @@ class BridgeNode(Node):
         in_flight = msg.phase in (FlightPhase.FLYING, FlightPhase.TOUCHDOWN)
         if self.path is not None and in_flight:
             tracking_msg = messages.tracking_msg(
-                tracking(state, self.path, start_s=self._path_start_s),
+                tracking(state, self.path, start_s=self._path_start_s, q_ref=self._q_ref),
                 episode=msg.episode,
                 tick=msg.tick,
                 t_s=msg.t_s,
@@ -127,6 +129,11 @@ class BridgeNode(Node):
 
     def _on_command(self, msg) -> None:
         self._residual_q_n = float(msg.residual_q_n)
+        q_ref = np.asarray(msg.attitude_ref, dtype=float)
+        if msg.episode != self._command_episode:
+            self._command_episode, self._q_ref = msg.episode, None
+        if np.all(np.isfinite(q_ref)) and abs(float(np.linalg.norm(q_ref)) - 1.0) < 1e-3:
+            self._q_ref = q_ref  # a command that carries none keeps the one before
 
     def _on_wrench(self, msg) -> None:
         if not self._due("wrench"):

@@ -262,17 +262,29 @@ class Tracking:
         return float(np.linalg.norm(self.velocity_error_m_s))
 
 
-def tracking(state: VehicleState, path: GuidancePath, *, start_s: float = 0.0) -> Tracking:
+def tracking(
+    state: VehicleState,
+    path: GuidancePath,
+    *,
+    start_s: float = 0.0,
+    q_ref: np.ndarray | None = None,
+) -> Tracking:
     """Errors of ``state`` against ``path`` with the analysis' own reference and attitude rules
     (:mod:`lander_analysis.metrics`), so a plot agrees with the report; ``start_s``: the episode
-    time of the path's first node (a re-plan's path starts in flight)."""
+    time of the path's first node (a re-plan's path starts in flight); ``q_ref``: the attitude
+    reference of the latest command (None: upright), as the analysis measures the attitude
+    error (:func:`lander_analysis.episode.attitude_reference_at`)."""
     from lander_analysis import metrics
+
+    if q_ref is None:
+        q_ref = metrics.ATTITUDE_REFERENCE
 
     t = np.array([state.t_s - start_s])
     pos_ref = metrics.interpolate(path.t_s, path.pos_world_m, t)[0]
     vel_ref = metrics.interpolate(path.t_s, path.vel_world_m_s, t)[0]
     mass_ref = float(metrics.interpolate(path.t_s, path.mass_kg, t)[0])
-    angle = float(metrics.attitude_error_deg(np.asarray(state.q_world_body, dtype=float))[0])
+    q = np.asarray(state.q_world_body, dtype=float)
+    angle = float(metrics.attitude_error_deg(q, np.asarray(q_ref, dtype=float))[0])
     return Tracking(
         position_error_m=np.asarray(state.pos_world_m, dtype=float) - pos_ref,
         velocity_error_m_s=np.asarray(state.vel_world_m_s, dtype=float) - vel_ref,

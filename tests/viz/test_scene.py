@@ -171,6 +171,17 @@ def test_tracking_on_the_path_is_zero_and_an_offset_is_the_error():
     assert e.attitude_error_deg == pytest.approx(10.0)
 
 
+def test_the_attitude_error_is_against_the_commanded_reference_when_there_is_one():
+    path = _path()
+    tilted = rotations.exp_map(np.array([math.radians(10.0), 0.0, 0.0]))
+    state = _state(t_s=5.0, pos_world_m=np.array([0.0, 0.0, 50.0]), q_world_body=tilted)
+    assert tracking(state, path, q_ref=tilted).attitude_error_deg == pytest.approx(0.0, abs=1e-6)
+    other = rotations.exp_map(np.array([0.0, math.radians(4.0), 0.0]))
+    expected = math.degrees(rotations.angle_between(tilted.reshape(1, 4), other)[0])
+    assert tracking(state, path, q_ref=other).attitude_error_deg == pytest.approx(expected)
+    assert expected > 10.0  # neither 10 (upright) nor 4 (the reference's own tilt)
+
+
 def test_a_path_that_starts_in_flight_is_read_at_the_time_since_its_start():
     # a re-plan's node times count from its own start: at episode time 7 s on a path that
     # started at 2 s, the reference is the path's t = 5 s (z = 50 m), not its t = 7 s (z = 30 m)
