@@ -140,6 +140,11 @@ class FastClock:
         #: the controller sent nothing during a whole deadline: not waited for until it reports
         self.absent = False
 
+    @property
+    def factor(self) -> float:
+        """The rate the clock keeps to now: ``time_factor``, or less outside an episode."""
+        return self._factor
+
     def reset_counts(self) -> None:
         self.misses = 0
 

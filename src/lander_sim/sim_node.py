@@ -440,6 +440,9 @@ class SimNode(Node):
             self._pace.cancel()
         elif not waiting and self._pace.is_canceled():
             self._pace.reset()
+        period_ns = round(max(self.config.publish_dt_s / fast.factor, MIN_POLL_S) * 1e9)
+        if self._pace.timer_period_ns != period_ns:  # the rate outside an episode is lower
+            self._pace.timer_period_ns = period_ns
         if fast.misses > self._misses_warned:
             self._misses_warned = fast.misses
             self._warn(
