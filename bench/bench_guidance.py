@@ -47,7 +47,14 @@ from pathlib import Path
 import numpy as np
 
 from lander_guidance import Discretisation, GuidancePlanner, GuidanceProblem, Vehicle
-from lander_guidance.replan import FAST_SOLVER, FlightState, Replanner, ReplanOptions
+from lander_guidance.replan import (
+    FAST_SOLVER,
+    FlightState,
+    Replanner,
+    ReplanOptions,
+    SearchRule,
+    ShorterTimes,
+)
 from lander_guidance.sampling import sample_path
 from lander_guidance.socp import CANON_BACKEND, LandingSocp, SolverSettings, SolveStatus
 
@@ -345,93 +352,343 @@ def section_rate(repeat: int) -> dict:
 
 
 # --------------------------------------------------------------------------------------------
-# replan: a flight's worth of re-plans
+# replan: the improved GNC's flights, re-planned every 0.5 s
 # --------------------------------------------------------------------------------------------
+
+#: the flights whose re-plans are measured: one per release point (the wind does not enter the
+#: guidance); the improved GNC (the one that re-plans) on the scenario's vehicle profile
+FLIGHT_SETS = ("table2-1", "table2-2")
+#: state errors at a re-plan, against the path in force (uniform per axis, m and m/s): the
+#: offline flights' tracking (RMSE against the path in force 0.011-0.018 m and 0.04 m/s), and
+#: the worst seen in the graph
+ERROR_LEVELS = {"offline": (0.02, 0.05), "graph": (0.3, 0.1)}
+REPLAN_PERIOD_S = 0.5
+
+
+def improved_problem(set_name: str) -> GuidanceProblem:
+    """The guidance problem the improved GNC flies for an input set (its constraints, margin,
+    terminal descent and searched time of flight, the scenario's profile)."""
+    from lander_control.gnc import load_gnc
+    from lander_core.profile import load_profile
+    from lander_core.scenario import load_scenario
+    from lander_guidance.problem import problem_for
+
+    gnc = load_gnc("improved")
+    scenario = load_scenario(set_name)
+    profile = load_profile(scenario.profile_name(None))
+    scenario = gnc.apply(scenario, gnc.controller_config(profile.name))
+    problem, _ = problem_for(scenario)
+    return problem.check()
+
+
+def _fly_chain(service, problem, release, draws):
+    """One flight's re-plans: every REPLAN_PERIOD_S the state of the path in force, moved by
+    the next of ``draws``, re-planned by ``service``; an answer that lands takes over. Yields
+    (request, served) per re-plan; a request is (state, time to go, thrust flown)."""
+    from lander_guidance.replan import MIN_TIME_TO_GATE_S
+
+    descent = problem.terminal_descent.duration_s if problem.terminal_descent else 0.0
+    path, start = release.path, 0.0
+    for k, (dpos, dvel) in enumerate(draws):
+        t = REPLAN_PERIOD_S * (k + 1)
+        t_go = path.t_f_s - (t - start)
+        if t_go - descent < MIN_TIME_TO_GATE_S + 1.0:  # the controller's gate margin: 1 s
+            return
+        s = sample_path(path, [t - start])
+        state = FlightState(s.pos_world_m[0] + dpos, s.vel_world_m_s[0] + dvel,
+                            float(s.mass_kg[0]))  # fmt: skip
+        thrust = s.accel_thrust_m_s2[0]
+        served = service.replan(problem, state, t_go, thrust)
+        yield (state, t_go, thrust), served
+        if served.result.ok and served.result.path is not None:
+            path, start = served.result.path, t
+
+
+#: variants whose release plan keeps thrust room: its upper thrust bound this fraction of the
+#: rated one (the re-plans may use all of it)
+THRUST_ROOM = {"release at 0.95 rho_2": 0.95}
+
+
+def _margin_room(problem: GuidanceProblem) -> str:
+    """What giving back half of the GNC's thrust margin would change: the plan's bounds."""
+    margin = problem.constraints.thrust_margin
+    half = replace(problem, constraints=replace(problem.constraints, thrust_margin=margin / 2))
+    lo, hi = problem.plan_thrust_bounds_n()
+    lo2, hi2 = half.plan_thrust_bounds_n()
+    rated = (problem.vehicle.thrust_min_n, problem.vehicle.thrust_max_n)
+    return (
+        f"plan thrust bounds with thrust_margin {margin:g}: {lo:.0f}-{hi:.0f} N; with "
+        f"{margin / 2:g}: {lo2:.0f}-{hi2:.0f} N; rated {rated[0]:.0f}-{rated[1]:.0f} N"
+        + (" (the margin leaves no room to give back)" if (lo, hi) == (lo2, hi2) else "")
+    )
+
+
+def _replan_variants(opts: ReplanOptions) -> dict[str, ReplanOptions]:
+    from lander_guidance.replan import CERTIFY_SOLVER
+
+    # the search before: golden section around the time left, 0.15 s extension steps, 5 solves
+    previous = replace(opts, search_rule=SearchRule.GOLDEN, search_half_width_s=0.3,
+                       search_extend_step_s=0.15, search_probes=5)  # fmt: skip
+    return {
+        "default": opts,
+        "reference solvers": replace(
+            opts, solver=REFERENCE, certify_solver=REFERENCE, probe_solver=REFERENCE
+        ),  # fmt: skip
+        "previous search": previous,
+        "previous, ref. solvers": replace(previous, solver=REFERENCE, certify_solver=REFERENCE),
+        "probes to ECOS": replace(opts, probe_solver=CERTIFY_SOLVER),
+        "probes QOCO+ECOS": replace(opts, probe_solver=FAST_SOLVER),
+        "no shorter times": replace(opts, shorter_times=ShorterTimes.NEVER),
+        "shorter times always": replace(opts, shorter_times=ShorterTimes.ALWAYS),
+        "extension from 0.05 s": replace(opts, search_extend_step_s=0.05),
+        "4 nodes/s": replace(opts, nodes_per_second=4.0),
+        **{key: opts for key in THRUST_ROOM},
+    }
 
 
 def section_replan(repeat: int) -> dict:
+    from lander_guidance.replan import PathService
+
     opts = ReplanOptions()
-    print(f"== replan: re-plans every 0.5 s of a flight, {opts.nodes_per_second:g} nodes/s, short "
-          f"search t_go - {opts.search_half_width_s:g} s to t_go + {opts.search_extend_s:g} s, at "
-          f"most {opts.search_probes} solves;")  # fmt: skip
-    print("   from states near the release plan (position within 0.3 m, velocity within 0.1 m/s")
-    print("   of it), each with the release plan as the previous path; the variants run the same")
-    print("   re-plans, interleaved. Solvers: for a probe expected to land / for one that may not.")
-    print("   fuel: propellant to go minus the reference solvers' (same search), where both land\n")
-    variants = {
-        "default": opts,
-        "QOCO every probe": replace(opts, certify_solver=FAST_SOLVER, first_probe_expected=True),
-        "4 solves": replace(opts, search_probes=4),
-        "6 solves": replace(opts, search_probes=6),
-        "extend from 0.3 s": replace(opts, search_extend_step_s=0.3),
-        "4 nodes/s": replace(opts, nodes_per_second=4.0),
-        "QOCO first probe": replace(opts, first_probe_expected=True),
-        "reference solvers": replace(opts, solver=REFERENCE, certify_solver=REFERENCE),
-    }
-    for key, v in variants.items():
-        print(f"   {key:18s} {v.solver.solvers[0]} / {v.certify_solver.solvers[0]}, first probe "
-              f"{'expected to land' if v.first_probe_expected else 'may not land'}")  # fmt: skip
-    print()
+    variants = _replan_variants(opts)
+    print("== replan: the improved GNC's flights (table2-1 and table2-2, profile of the scenario),")
+    print(f"   re-planned every {REPLAN_PERIOD_S:g} s through PathService (to the gate, descent")
+    print("   appended) from the state of the path in force moved by a uniform error per axis;")
+    print("   an answer that lands takes over, as in flight. Each variant flies its own chain of")
+    print("   re-plans with the same errors, the variants interleaved. Default: the time left")
+    print("   kept when it lands (shorter times tried at the first re-plan of a flight and after")
+    print(f"   one that lengthened the time), else +{opts.search_extend_step_s:g} s, steps "
+          f"x{opts.search_extend_growth:g}, at most {opts.search_probes} solves, probes to QOCO "
+          "alone.")  # fmt: skip
+    print("   kept: re-plans whose first probe (the time left) landed; solves: per re-plan;")
+    print("   fuel: the whole flight's planned propellant (release to touchdown, the last path")
+    print("   in force) minus the default's\n")
     worst = {"replan": 0.0, "resolve": 0.0}
-    for input_set, r0, _ in TABLE2[:2]:
-        problem = problem_for(r0)
-        release = GuidancePlanner().plan(problem)
-        truth = release.path
-        shared = GuidancePlanner()  # the variants share their builds
-        planners = {k: Replanner(problem, v, shared) for k, v in variants.items()}
-        t_prep = [rp.prepare(truth.t_f_s) for rp in planners.values()][0]
-        rng = np.random.default_rng(input_set)
-        walls = {k: [] for k in variants}
-        resolve = {"default": [], "reference solvers": []}
-        solves = {k: {"QOCO": 0, "ECOS": 0, "CLARABEL": 0} for k in variants}
-        statuses = {k: {} for k in variants}
-        fuel = {k: [] for k in variants}
-        first_landed = 0
+    chains_for_resolve = {}
+    for set_name in FLIGHT_SETS:
+        problem = improved_problem(set_name)
+        planner = GuidancePlanner()
+        services = {k: PathService(planner, v) for k, v in variants.items()}
+        t0 = time.perf_counter()
+        release = services["default"].plan(problem, prepare_replan=True).result
+        t_prep = time.perf_counter() - t0
+        releases = {}
+        for key, service in services.items():
+            if key in THRUST_ROOM:  # the release plan keeps thrust room under the rated bound
+                veh = problem.vehicle
+                low = replace(veh, thrust_max_n=THRUST_ROOM[key] * veh.thrust_max_n)
+                releases[key] = service.plan(replace(problem, vehicle=low)).result
+                service._replanner(problem).prepare(release.t_f_s)
+            else:
+                releases[key] = release
+                if key != "default":
+                    service.plan(problem, prepare_replan=True)
+        print(f"{set_name}: {_margin_room(problem)}")
+        for level, (e_pos, e_vel) in ERROR_LEVELS.items():
+            rng = np.random.default_rng(7)
+            n_draws = int(release.t_f_s / REPLAN_PERIOD_S) + 1
+            walls = {k: [] for k in variants}
+            cpus = {k: [] for k in variants}
+            solves = {k: [] for k in variants}
+            kept = {k: 0 for k in variants}
+            failed = {k: 0 for k in variants}
+            final_fuel = {k: [] for k in variants}
+            requests = []
+            for rep in range(repeat):
+                draws = [(rng.uniform(-e_pos, e_pos, 3), rng.uniform(-e_vel, e_vel, 3))
+                         for _ in range(n_draws)]  # fmt: skip
+                chains = {k: _fly_chain(s, problem, releases[k], draws)
+                          for k, s in services.items()}  # fmt: skip
+                last = {k: releases[k] for k in variants}
+                active = dict(chains)
+                while active:
+                    for key in list(active):
+                        try:
+                            request, served = next(active[key])
+                        except StopIteration:
+                            del active[key]
+                            continue
+                        res = served.result
+                        walls[key].append(res.solve_time_s)
+                        cpus[key].append(served.cpu_time_s)
+                        solves[key].append(len(res.probes))
+                        kept[key] += bool(res.probes) and (
+                            SolveStatus(res.probes[0].status) is SolveStatus.OPTIMAL
+                        )
+                        if res.ok and res.path is not None:
+                            last[key] = res
+                        else:
+                            failed[key] += 1
+                        if key == "default" and rep == 0:
+                            requests.append(request)
+                for key, res in last.items():
+                    # planned propellant of the flight: the release mass minus the planned final
+                    # mass of the last path in force
+                    final_fuel[key].append(release.path.mass_kg[0] - res.path.mass_kg[-1])
+            chains_for_resolve[(set_name, level)] = (problem, requests)
+            count = len(walls["default"])
+            print(f"{set_name}, errors {level} (+-{e_pos:g} m, +-{e_vel:g} m/s): {count} re-plans;"
+                  f" release t_f {release.t_f_s:.2f} s, prepared in {t_prep:.2f} s")  # fmt: skip
+            ref95 = pct(walls["reference solvers"], 95)
+            f0 = np.array(final_fuel["default"])
+            for key in variants:
+                w, c = walls[key], cpus[key]
+                dfuel = np.mean(np.array(final_fuel[key]) - f0)
+                print(f"  {key:22s} wall p50 {ms(pct(w, 50)):>6s} p95 {ms(pct(w, 95)):>6s} max "
+                      f"{ms(max(w)):>6s} ms ({pct(w, 95) / ref95:4.2f}x ref p95); CPU mean "
+                      f"{ms(np.mean(c)):>6s} ms; kept {kept[key]:>3d}/{len(w)}; "
+                      f"{np.mean(solves[key]):.2f} solves; failed {failed[key]}; fuel "
+                      f"{dfuel:+6.2f} kg")  # fmt: skip
+            worst["replan"] = max(worst["replan"], pct(walls["default"], 95))
+            print()
+    worst["resolve"] = section_flight_resolve(chains_for_resolve, repeat)
+    print(f"re-plan (default options) wall p95 over the improved GNC's flights: "
+          f"{ms(worst['replan'])} ms; target {TARGET_REPLAN_MS:g} ms: "
+          f"{verdict(worst['replan'], TARGET_REPLAN_MS)}")  # fmt: skip
+    print(f"fixed-time re-solve at the flight's node counts (default solvers, states that land) "
+          f"wall p95: {ms(worst['resolve'])} ms; target {TARGET_RESOLVE_MS:g} ms: "
+          f"{verdict(worst['resolve'], TARGET_RESOLVE_MS)}\n")  # fmt: skip
+    return worst
+
+
+def _resolve_solvers():
+    """Solver paths for the fixed-time re-solve on the same compiled data, by label."""
+    import clarabel
+    import ecos
+    import qoco
+    import scipy.sparse as sp
+
+    from lander_guidance import qoco_direct
+
+    def ecos_run(d, dims, keep):
+        sol = ecos.solve(d.c, d.g, d.h, dims, d.a, d.b, verbose=False, max_iters=200,
+                         abstol=1e-7, reltol=1e-7, feastol=1e-7)  # fmt: skip
+        flag = sol["info"]["exitFlag"]
+        return flag in (0, 10), sol["info"]["iter"], (d.c @ sol["x"]) if flag in (0, 10) else None
+
+    def qoco_run(reg, tol):
+        def run(d, dims, keep):
+            if "solver" not in keep:
+                q = np.asarray(dims["q"], dtype=np.int32)
+                keep["solver"] = solver = qoco.QOCO()
+                solver.setup(d.c.size, d.g.shape[0], d.a.shape[0], None, d.c, d.a, d.b, d.g,
+                             d.h, dims["l"], int(q.size), q, verbose=0, max_iters=40,
+                             abstol=tol, reltol=tol, max_ir_iters=0,
+                             kkt_static_reg_P=reg)  # fmt: skip
+            solver = keep["solver"]
+            solver.update_vector_data(c=d.c, b=d.b, h=d.h)
+            solver.update_matrix_data(A=d.a.data, G=d.g.data)
+            res = solver.solve()
+            status, _ = qoco_direct.qoco_status(res, 1e-6)
+            ok = status == "optimal" and not keep["program"].check(d, res, 1e-6)
+            return ok, res.iters, (d.c @ np.asarray(res.x)) if ok else None
+
+        return run
+
+    def clarabel_run(d, dims, keep):
+        a = sp.vstack([d.a, d.g]).tocsc()
+        b = np.concatenate([d.b, d.h])
+        if "solver" not in keep:
+            cones = [clarabel.ZeroConeT(d.a.shape[0]), clarabel.NonnegativeConeT(dims["l"])]
+            cones += [clarabel.SecondOrderConeT(k) for k in dims["q"]]
+            st = clarabel.DefaultSettings()
+            st.verbose, st.presolve_enable, st.input_sparse_dropzeros = False, False, False
+            st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-7
+            st.max_iter = 200
+            keep["solver"] = clarabel.DefaultSolver(sp.csc_matrix((d.c.size, d.c.size)), d.c,
+                                                    a, b, cones, st)  # fmt: skip
+        else:
+            keep["solver"].update(q=d.c, b=b, A=a.data)
+        res = keep["solver"].solve()
+        ok = str(res.status) == "Solved"
+        return ok, res.iterations, res.obj_val if ok else None
+
+    return {
+        "ECOS (reference)": ecos_run,
+        f"QOCO, static reg {qoco_direct.STATIC_REG_P:g} (default)": qoco_run(
+            qoco_direct.STATIC_REG_P, 1e-7),
+        "QOCO, static reg 1e-13 (QOCO's)": qoco_run(1e-13, 1e-7),
+        f"QOCO, reg {qoco_direct.STATIC_REG_P:g}, tol 1e-6": qoco_run(qoco_direct.STATIC_REG_P,
+                                                                       1e-6),
+        "Clarabel, setup kept": clarabel_run,
+    }  # fmt: skip
+
+
+def section_flight_resolve(chains, repeat: int) -> float:
+    """The fixed-time re-solve (time to go: the time left, to the gate) from the states of the
+    default chains, at the flight's node counts: the product path (Replanner.resolve, default
+    and reference solvers) and each solver on the same compiled data."""
+    from lander_guidance import flyable
+    from lander_guidance.qoco_direct import QocoDirect
+    from lander_guidance.socp import Objective
+
+    print("== resolve at the flight's node counts: the fixed-time re-solve with the time left")
+    print("   (to the gate) from the states of the default chains above; Replanner.resolve with")
+    print("   the default and the reference solvers, then each solver alone on the same compiled")
+    print("   data (setup kept where the solver allows it). Wall ms over the states that land")
+    print("   (every solver agreeing), p50 / p95; iterations p50 / max; objective vs ECOS\n")
+    solvers = _resolve_solvers()
+    worst = 0.0
+    for (set_name, level), (problem, requests) in chains.items():
+        gate = flyable.socp_problem(replace(problem, time_of_flight_s=None))
+        descent = problem.terminal_descent.duration_s
+        planner = GuidancePlanner()
+        fast = Replanner(gate, ReplanOptions(), planner)
+        ref = Replanner(gate, replace(ReplanOptions(), solver=REFERENCE), planner)
+        fast.prepare(requests[0][1] - descent)
+        walls = {"Replanner.resolve, default": [], "Replanner.resolve, reference": []}
+        walls.update({k: [] for k in solvers})
+        iters = {k: [] for k in solvers}
+        drift = {k: 0.0 for k in solvers}
+        counts, lands, total = [], 0, 0
+        keeps = {}
         for _ in range(repeat):
-            for t in np.arange(0.5, truth.t_f_s - 1.0, 0.5):
-                s = sample_path(truth, [t])
-                state = FlightState(
-                    s.pos_world_m[0] + rng.uniform(-0.3, 0.3, 3),
-                    s.vel_world_m_s[0] + rng.uniform(-0.1, 0.1, 3),
-                    float(s.mass_kg[0]),
-                )
-                for key, rp in planners.items():
-                    res = rp.replan(state, t, release)
-                    walls[key].append(res.solve_time_s)
-                    for p in res.probes:
-                        solves[key][p.solver] = solves[key].get(p.solver, 0) + 1
-                    label = res.status.label
-                    statuses[key][label] = statuses[key].get(label, 0) + 1
-                    fuel[key].append(res.fuel_kg)
-                    if key == "default":
-                        first_landed += SolveStatus(res.probes[0].status) is SolveStatus.OPTIMAL
-                for key in resolve:
-                    resolve[key].append(planners[key].resolve(state, truth.t_f_s - t).solve_time_s)
-        count = len(walls["default"])
-        print(f"table2-{input_set}: {count} re-plans (the time left landed in {first_landed}); "
-              f"builds prepared before flight in {t_prep:.2f} s")  # fmt: skip
-        ref = np.array(fuel["reference solvers"])
-        ref95 = pct(walls["reference solvers"], 95)
-        for key, values in walls.items():
-            per = ", ".join(f"{n / count:.1f} {k}" for k, n in solves[key].items() if n)
-            diff = np.array(fuel[key]) - ref
-            both = np.isfinite(diff)
-            dmax = (f"mean {np.mean(diff[both]):+.2f}, max |{np.max(np.abs(diff[both])):.2f}| kg"
-                    if np.any(both) else "n/a")  # fmt: skip
-            print(f"  replan  {key:18s} p50 {ms(pct(values, 50)):>6s} p95 {ms(pct(values, 95)):>6s}"
-                  f" max {ms(max(values)):>6s} ms  p95 {pct(values, 95) / ref95:4.2f}x  solves "
-                  f"{per}; {statuses[key]}; fuel {dmax}")  # fmt: skip
-        ref95 = pct(resolve["reference solvers"], 95)
-        for key, values in resolve.items():
-            p50, p95 = ms(pct(values, 50)), ms(pct(values, 95))
-            print(f"  resolve {key:18s} p50 {p50:>6s} p95 {p95:>6s} max {ms(max(values)):>6s} ms"
-                  f"  p95 {pct(values, 95) / ref95:4.2f}x")  # fmt: skip
-        worst["replan"] = max(worst["replan"], pct(walls["default"], 95))
-        worst["resolve"] = max(worst["resolve"], pct(resolve["default"], 95))
-    print(f"\nre-plan (short search, default options) p95: {ms(worst['replan'])} ms; target "
-          f"{TARGET_REPLAN_MS:g} ms: {verdict(worst['replan'], TARGET_REPLAN_MS)}")  # fmt: skip
-    print(f"fixed-time re-solve from the same states (most do not land in the time left) p95: "
-          f"{ms(worst['resolve'])} ms\n")  # fmt: skip
+            for state, t_go, thrust in requests:
+                t_gate = t_go - descent
+                total += 1
+                a = fast.resolve(state, t_gate, thrust)
+                b = ref.resolve(state, t_gate, thrust)
+                if not (a.ok and b.ok and a.status.label == "optimal"):
+                    continue
+                lands += 1
+                walls["Replanner.resolve, default"].append(a.solve_time_s)
+                walls["Replanner.resolve, reference"].append(b.solve_time_s)
+                n = fast.options.node_count(t_gate)
+                counts.append(n)
+                run_problem, _ = fast._problem_at(state, t_gate)
+                run_problem = replace(run_problem, initial_thrust_accel_m_s2=thrust)
+                socp = planner.socp(n, Objective.MIN_FUEL, fast.optional)
+                socp.set_parameters(run_problem, t_gate)
+                if n not in keeps:
+                    program = QocoDirect(socp.problem, CANON_BACKEND)
+                    keeps[n] = {k: {"program": program} for k in solvers}
+                    keeps[n]["_program"] = program
+                d = keeps[n]["_program"].fill()
+                dims = keeps[n]["_program"].dims
+                objs = {}
+                for key, run in solvers.items():
+                    t0 = time.perf_counter()
+                    ok, it, obj = run(d, dims, keeps[n][key])
+                    walls[key].append(time.perf_counter() - t0)
+                    iters[key].append(it if ok else -1)
+                    objs[key] = obj
+                ref_obj = objs["ECOS (reference)"]
+                for key, obj in objs.items():
+                    if obj is not None and ref_obj is not None:
+                        drift[key] = max(drift[key], abs(obj - ref_obj) / abs(ref_obj))
+        print(f"{set_name}, errors {level}: {lands} of {total} states land in the time left, "
+              f"N = {min(counts)}-{max(counts)} nodes")  # fmt: skip
+        ref50 = pct(walls["Replanner.resolve, reference"], 50)
+        for key, w in walls.items():
+            extra = ""
+            if key in iters:
+                good = [i for i in iters[key] if i >= 0]
+                extra = (f"; {len(good)}/{len(w)} solved, iterations {np.median(good):.0f} / "
+                         f"{max(good)}, objective {drift[key]:.1e} rel")  # fmt: skip
+            print(f"  {key:38s} {ms(pct(w, 50)):>6s} / {ms(pct(w, 95)):>6s} ms "
+                  f"({pct(w, 50) / ref50:4.2f}x ref p50){extra}")  # fmt: skip
+        worst = max(worst, pct(walls["Replanner.resolve, default"], 95))
+        print()
     return worst
 
 

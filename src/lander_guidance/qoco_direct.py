@@ -17,6 +17,12 @@ Limits that shape how it is used (measured on the landing SOCP, see ``bench/benc
   infeasibility.
 * Iterative refinement of the KKT solves hits its own limit on every step here without
   changing the result; it is off by default (``SolverSettings.qoco_max_ir_iters``).
+* The objective is linear (no P), so the KKT matrix's first block is only QOCO's static
+  regularisation, 1e-13 by default. At that value a feasible re-plan of the improved GNC's
+  flights took up to 73 iterations (and 5 % of 279 went over 30); at :data:`STATIC_REG_P`
+  (1e-9) at most 27, the median unchanged (16), and the propellant the same to 3e-6 relative
+  of ECOS's (``bench/bench_guidance.py``, section resolve). The answer is still checked on the
+  problem data (:meth:`QocoDirect.check`).
 """
 
 from __future__ import annotations
@@ -28,9 +34,20 @@ import numpy as np
 
 from lander_guidance.ecos_direct import ConeData, ConeProgram
 
+#: QOCO's static regularisation of the KKT matrix's first block (its default: 1e-13)
+STATIC_REG_P = 1e-9
+
 #: QOCO's status strings (qoco.interface)
 QOCO_SOLVED = "QOCO_SOLVED"
 QOCO_SOLVED_INACCURATE = "QOCO_SOLVED_INACCURATE"
+#: how an attempt that found no feasible point is reported (the beginning of its status): it ran
+#: to the iteration limit, or stopped with a point whose primal residual (equality or cone,
+#: relative, as :meth:`QocoDirect.check` measures it) exceeds :data:`NO_POINT_RESIDUAL`. That
+#: is what QOCO does on an infeasible problem, having no certificate (on the improved GNC's
+#: re-plans: residuals of 4e-4 to 5e-2). Any other failure (a feasible point with a duality gap
+#: or dual residual too large, a numerical error) says nothing about feasibility.
+NO_FEASIBLE_POINT = "QOCO found no feasible point"
+NO_POINT_RESIDUAL = 1e-4
 
 
 def qoco_available() -> bool:
@@ -59,6 +76,7 @@ class QocoDirect(ConeProgram):
         import qoco
 
         d = self.fill()
+        opts = {"kkt_static_reg_P": STATIC_REG_P, **opts}
         if self._solver is None:
             solver = qoco.QOCO()
             q = np.asarray(self.dims["q"], dtype=np.int32)
@@ -94,13 +112,42 @@ class QocoDirect(ConeProgram):
             return f"solver error ({type(exc).__name__}: {exc})", 0.0, "", None
         t_solver = float(res.solve_time_sec) + (float(res.setup_time_sec) if first else 0.0)
         status, note = qoco_status(res, accept_inaccurate)
+        residuals = self.residuals(d, res)
         if status == cp.OPTIMAL:
-            broken = self.check(d, res, accept_inaccurate)
+            broken = ", ".join(
+                f"{key} {value:.1e}" for key, value in residuals.items()
+                if not value <= accept_inaccurate
+            )  # fmt: skip
             if broken:
                 status = f"QOCO {res.status} failed the solution check ({broken})"
-                return status, t_solver, "", None
+        if status != cp.OPTIMAL:
+            primal = max(residuals["primal equality"], residuals["primal cone"])
+            at_limit = int(res.iters) >= int(opts.get("max_iters", math.inf))
+            if at_limit or not primal <= NO_POINT_RESIDUAL:
+                status = (
+                    f"{NO_FEASIBLE_POINT} ({res.iters} iterations, primal residual "
+                    f"{primal:.1e}): {status}"
+                )
         values = self.values(np.asarray(res.x)) if status == cp.OPTIMAL else None
-        return status, t_solver, note, values
+        return status, t_solver, note if values is not None else "", values
+
+    def residuals(self, d: ConeData, res) -> dict[str, float]:
+        """The returned point's residuals, recomputed on the problem data (see :meth:`check`);
+        all infinite when the point is not finite."""
+        x, y, z = np.asarray(res.x), np.asarray(res.y), np.asarray(res.z)
+        keys = ("primal equality", "primal cone", "dual residual", "dual cone", "gap")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
+            return dict.fromkeys(keys, math.inf)
+        slack = d.h - d.g @ x
+        scale_b = 1.0 + max(_inf_norm(d.b), _inf_norm(d.h))
+        scale_c = 1.0 + _inf_norm(d.c)
+        return {
+            "primal equality": _inf_norm(d.a @ x - d.b) / scale_b,
+            "primal cone": _cone_violation(slack, self.dims) / scale_b,
+            "dual residual": _inf_norm(d.a.T @ y + d.g.T @ z + d.c) / scale_c,
+            "dual cone": _cone_violation(z, self.dims) / scale_c,
+            "gap": abs(float(d.c @ x + d.b @ y + d.h @ z)) / (1.0 + abs(float(d.c @ x))),
+        }
 
     def check(self, d: ConeData, res, tol: float) -> str:
         """What is wrong with a returned point, measured on the problem data itself; empty
@@ -112,19 +159,9 @@ class QocoDirect(ConeProgram):
         z, and the duality gap are therefore recomputed here, each relative to the size of the
         data it involves.
         """
-        x, y, z = np.asarray(res.x), np.asarray(res.y), np.asarray(res.z)
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
+        worst = self.residuals(d, res)
+        if not all(math.isfinite(v) for v in worst.values()):
             return "not finite"
-        slack = d.h - d.g @ x
-        scale_b = 1.0 + max(_inf_norm(d.b), _inf_norm(d.h))
-        scale_c = 1.0 + _inf_norm(d.c)
-        worst = {
-            "primal equality": _inf_norm(d.a @ x - d.b) / scale_b,
-            "primal cone": _cone_violation(slack, self.dims) / scale_b,
-            "dual residual": _inf_norm(d.a.T @ y + d.g.T @ z + d.c) / scale_c,
-            "dual cone": _cone_violation(z, self.dims) / scale_c,
-            "gap": abs(float(d.c @ x + d.b @ y + d.h @ z)) / (1.0 + abs(float(d.c @ x))),
-        }
         bad = [f"{key} {value:.1e}" for key, value in worst.items() if not value <= tol]
         return ", ".join(bad)
 

@@ -57,6 +57,7 @@ Solver
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -68,6 +69,7 @@ from lander_core.problem import ProblemError
 from lander_core.types import GuidancePath, GuidanceStatus
 from lander_guidance import flyable
 from lander_guidance.problem import Discretisation, GuidanceProblem
+from lander_guidance.qoco_direct import NO_FEASIBLE_POINT
 from lander_guidance.search import (
     GuidanceOptions,
     GuidancePlanner,
@@ -91,6 +93,13 @@ FAST_SOLVER = SolverSettings(solvers=("QOCO", "ECOS", "CLARABEL"))
 #: ECOS first: for a solve that may not land. ECOS certifies infeasibility in 7-9 iterations;
 #: QOCO has no certificate and runs to its iteration limit first.
 CERTIFY_SOLVER = SolverSettings(solvers=("ECOS", "CLARABEL"))
+#: QOCO alone, for a probe of the search: one for which it finds no feasible point (at the
+#: iteration limit or stopped far from feasible, ``qoco_direct.NO_FEASIBLE_POINT``) counts as
+#: not landing, instead of ECOS spending 7-12 iterations to certify it. With QOCO's static
+#: regularisation (``qoco_direct``) the landing probes of the improved GNC's flights converged
+#: in 10-23 iterations (279 measured); infeasible ones run to the limit. A landing missed at the
+#: limit costs only the time the search then moves by.
+PROBE_SOLVER = SolverSettings(solvers=("QOCO",), qoco_max_iters=25)
 
 _GOLDEN = (3.0 - math.sqrt(5.0)) / 2.0
 
@@ -112,6 +121,30 @@ class FlightState:
     mass_kg: float
 
 
+class SearchRule(enum.Enum):
+    """How a re-plan searches its time to go around the time left on the path in force."""
+
+    #: the shortest time that lands near the time left: shorter times while they land, longer
+    #: ones when the time left does not. It is the least propellant when the propellant grows
+    #: with the time of flight, as for the improved GNC's vehicle (at about the hover burn,
+    #: 27 kg/s: its plan rides the upper thrust bound)
+    EDGE = "edge"
+    #: the least propellant over a window around the time left (golden section), longer times
+    #: when the time left does not land
+    GOLDEN = "golden"
+
+
+class ShorterTimes(enum.Enum):
+    """When a search by SearchRule.EDGE whose time left landed tries shorter times."""
+
+    NEVER = "never"
+    #: the first search of a flight (the release plan was made on another grid) and a search
+    #: after one that lengthened the time (what it added may have been needed for that state
+    #: only): the two measured sources of slack; otherwise the time left is kept (one solve)
+    WHERE_SLACK = "where_slack"
+    ALWAYS = "always"
+
+
 @dataclass(frozen=True)
 class ReplanOptions:
     """How a re-plan discretises, searches and solves."""
@@ -119,13 +152,18 @@ class ReplanOptions:
     nodes_per_second: float = 5.0
     node_count_step: int = 8  # node counts are 1 + a multiple of this
     min_nodes: int = 9
-    #: the short search: times to go within this of the previous path's remaining time ...
-    search_half_width_s: float = 0.3
-    #: ... or up to this much longer when the remaining time itself does not land, in steps
-    #: that start at ``search_extend_step_s`` and double
+    search_rule: SearchRule = SearchRule.EDGE
+    shorter_times: ShorterTimes = ShorterTimes.WHERE_SLACK
+    #: EDGE: the first shorter time is this much shorter (after a search that lengthened the
+    #: time: by what it added), the step growing by ``search_extend_growth`` while they land;
+    #: GOLDEN: the window's half width
+    search_half_width_s: float = 0.05
+    #: when the time left does not land: longer times, up to this much longer, in steps that
+    #: start at ``search_extend_step_s`` and grow by ``search_extend_growth``
     search_extend_s: float = 2.0
-    search_extend_step_s: float = 0.15
-    search_probes: int = 5  # solves of the short search, at most
+    search_extend_step_s: float = 0.02
+    search_extend_growth: float = 3.0
+    search_probes: int = 7  # solves of the short search, at most
     t_f_tolerance_s: float = 0.05  # the search stops when its bracket is this narrow
     min_time_of_flight_s: float = 0.2  # no probe is shorter than this
     floor_tolerance_m: float = 0.05  # a start this far below the altitude floor is lifted
@@ -133,8 +171,12 @@ class ReplanOptions:
     time_budget_s: float = 0.2  # wall-clock limit; the best landing found so far is kept
     solver: SolverSettings = field(default_factory=lambda: FAST_SOLVER)  # expected to land
     certify_solver: SolverSettings = field(default_factory=lambda: CERTIFY_SOLVER)  # may not
-    #: whether the first probe of a search (the time left on the previous path) counts as
-    #: expected to land; later probes do when a shorter time of the same search landed
+    #: EDGE: every probe of the search; one for which QOCO finds no feasible point counts as
+    #: not landing (no certificate asked for), one that fails otherwise goes to
+    #: ``certify_solver``
+    probe_solver: SolverSettings = field(default_factory=lambda: PROBE_SOLVER)
+    #: GOLDEN: whether the first probe (the time left) counts as expected to land; later
+    #: probes do when a shorter time of the same search landed
     first_probe_expected: bool = False
 
     def validate(self) -> list[str]:
@@ -153,7 +195,16 @@ class ReplanOptions:
             value = getattr(self, key)
             if not isinstance(value, int) or isinstance(value, bool) or value < low:
                 errors.append(f"replan_options.{key}: must be an integer >= {low}, got {value!r}")
-        for key in ("solver", "certify_solver"):
+        for key, kind in (("search_rule", SearchRule), ("shorter_times", ShorterTimes)):
+            if not isinstance(getattr(self, key), kind):
+                errors.append(
+                    f"replan_options.{key}: must be one of {[r.value for r in kind]}, got "
+                    f"{getattr(self, key)!r}"
+                )
+        growth = self.search_extend_growth
+        if not (_is_number(growth) and math.isfinite(growth) and growth >= 1.0):
+            errors.append(f"replan_options.search_extend_growth: must be >= 1, got {growth!r}")
+        for key in ("solver", "certify_solver", "probe_solver"):
             if not getattr(self, key).solvers:
                 errors.append(f"replan_options.{key}.solvers: must name at least one solver")
         return errors
@@ -196,13 +247,23 @@ class Replanner:
         self.planner = planner or GuidancePlanner(GuidanceOptions(solver=self.options.solver))
         self.reserve_mass_kg = problem.reserve_mass_kg
         self.optional = optional_constraints(problem)
+        #: how far the last search moved the time to go (the time chosen minus the time left);
+        #: None before the first search of a flight (:meth:`prepare` starts one) and after one
+        #: that found no pinpoint landing. SearchRule.EDGE looks for shorter times from it.
+        self.last_shift_s: float | None = None
 
     # -- warm-up --------------------------------------------------------------------------
+    def new_flight(self) -> None:
+        """Forget the last search: the next is the first of a flight (:meth:`prepare` calls
+        this)."""
+        self.last_shift_s = None
+
     def prepare(self, t_go_max_s: float) -> float:
         """Build and set up, before flight, the SOCP of every node count a re-plan over at most
         ``t_go_max_s`` uses (its search included, and the minimum-landing-error pair when that
         fallback is on), so that no re-plan pays for a build. Returns the wall time spent."""
         wall0 = time.perf_counter()
+        self.new_flight()
         opt = self.options
         t_max = t_go_max_s + max(opt.search_extend_s, opt.search_half_width_s)
         times = np.linspace(0.0, t_max, int(math.ceil(t_max * opt.nodes_per_second)) * 4 + 2)
@@ -226,9 +287,12 @@ class Replanner:
         return time.perf_counter() - wall0
 
     # -- the two entry points -------------------------------------------------------------
-    def resolve(self, state: StateLike, t_go_s: float) -> GuidanceResult:
-        """The fixed-time re-solve: one SOCP from ``state`` with ``t_go_s`` to go."""
-        return self._guarded(state, t_go_s, search=False)
+    def resolve(
+        self, state: StateLike, t_go_s: float, thrust_accel_m_s2: np.ndarray | None = None
+    ) -> GuidanceResult:
+        """The fixed-time re-solve: one SOCP from ``state`` with ``t_go_s`` to go
+        (``thrust_accel_m_s2`` as for :meth:`search`)."""
+        return self._guarded(state, t_go_s, search=False, thrust_accel_m_s2=thrust_accel_m_s2)
 
     def replan(
         self, state: StateLike, t_now_s: float, previous: GuidanceResult | GuidancePath
@@ -279,6 +343,9 @@ class Replanner:
             else:
                 run = _ReplanRun(self, problem, wall0)
                 result = run.search(t_go_s) if search else run.fixed(t_go_s)
+                if search:
+                    landed = result.status is GuidanceStatus.OPTIMAL
+                    self.last_shift_s = float(result.t_f_s) - t_go_s if landed else None
                 if note:
                     result.reason = f"{result.reason} ({note})"
                     if result.path is not None:
@@ -383,14 +450,15 @@ class _ReplanRun:
 
     def solve(
         self, t_f_s: float, n: int, objective: Objective, miss_max_m: float | None = None,
-        expected: bool = True,
+        expected: bool = True, settings: SolverSettings | None = None,
     ) -> SocpSolution:  # fmt: skip
         """One probe; ``expected``: expected to land (the fast solver order), else the order
-        that certifies infeasibility quickly."""
+        that certifies infeasibility quickly; ``settings``, when given, instead of both."""
         if self.probes and time.perf_counter() - self.wall0 > self.options.time_budget_s:
             raise _Deadline
         socp = self.owner.planner.socp(n, objective, self.owner.optional)
-        settings = self.options.solver if expected else self.options.certify_solver
+        if settings is None:
+            settings = self.options.solver if expected else self.options.certify_solver
         sol = socp.solve(self.problem, t_f_s, settings, miss_max_m)
         self.solver_time_s += sol.solver_time_s
         self.probes.append(_probe(sol, objective))
@@ -418,42 +486,63 @@ class _ReplanRun:
 
     # -- short search ---------------------------------------------------------------------
     def search(self, t_go: float) -> GuidanceResult:
-        """Minimum propellant over times to go near ``t_go``.
+        """A landing near ``t_go`` to go, the least propellant the search finds.
 
-        ``t_go`` lands: golden-section on t_go - w, t_go, t_go + w (w =
-        ``search_half_width_s``). It does not (the state is a little off a path that used all
-        the thrust it could, so a landing needs more time): longer times are tried with a
-        step that starts at ``search_extend_step_s`` and doubles, up to ``search_extend_s``,
-        then the edge between the last time that does not land and the first that does is
-        bisected (near that edge the propellant grows steeply with the time of flight: about
-        23 kg/s for the paper's vehicle); failing that, t_go - w once. At most
-        ``search_probes`` solves; with no pinpoint landing, the minimum-landing-error pair at
-        the longest time tried.
+        EDGE (the default): ``t_go`` lands, and shorter times are tried, ``search_half_width_s``
+        shorter first, the step growing by ``search_extend_growth``, while they land; the
+        shortest that landed is kept. It does not (the state is a little off a path that rides
+        the upper thrust bound, so a landing needs more time): longer times, the step starting
+        at ``search_extend_step_s`` and growing likewise, up to ``search_extend_s``, then the
+        edge between the last time that does not land and the first that does is bisected to
+        ``t_f_tolerance_s``. Every probe goes to ``probe_solver`` (QOCO alone). When no probe
+        landed, the longest time tried is solved again by ``certify_solver``, which certifies
+        what QOCO cannot.
+
+        GOLDEN: ``t_go`` lands, and a golden section over t_go - w, t_go, t_go + w (w =
+        ``search_half_width_s``) looks for less propellant; it does not, and the extension
+        above runs, its probes sent to ``solver`` or ``certify_solver`` by whether they are
+        expected to land.
+
+        Either way, with no landing found, t_go - w once; at most ``search_probes`` solves (a
+        certifying solve aside); with no pinpoint landing, the minimum-landing-error pair at the
+        longest time tried.
         """
         opt = self.options
+        edge = opt.search_rule is SearchRule.EDGE
         w = opt.search_half_width_s
-        lo = max(t_go - w, opt.min_time_of_flight_s, 0.5 * t_go)
+        floor_t = max(opt.min_time_of_flight_s, 0.5 * t_go)
+        lo = max(t_go - w, floor_t)
         hi = t_go + max(opt.search_extend_s, w)
-        n_core = opt.node_count(t_go + w)  # one build for the whole search around t_go ...
+        # one build for the whole search around t_go ...
+        n_core = opt.node_count(t_go + (opt.search_extend_step_s if edge else w))
         self.bracket = (lo, hi)
         best: SocpSolution | None = None
         last_error: SocpSolution | None = None
+        n_errors = 0  # probes that failed for a solver error (not for not landing)
         tried: list[float] = []
         landed: list[float] = []
 
-        def f(t: float) -> float:
-            nonlocal best, last_error
+        def f(t: float, settings: SolverSettings | None = None) -> float:
+            nonlocal best, last_error, n_errors
             # ... and times beyond it at the re-plan's node rate
             n = max(n_core, opt.node_count(t))
+            if settings is None and edge:
+                settings = opt.probe_solver
             if tried:
                 expected = bool(landed) and t >= min(landed)
             else:
                 expected = opt.first_probe_expected
             tried.append(t)
-            sol = self.solve(t, n, Objective.MIN_FUEL, expected=expected)
+            sol = self.solve(t, n, Objective.MIN_FUEL, expected=expected, settings=settings)
+            no_point = sol.status is SolveStatus.ERROR and NO_FEASIBLE_POINT in sol.note
+            if settings is opt.probe_solver and sol.status is SolveStatus.ERROR and not no_point:
+                # a feasible point it could not finish (or a numerical error): that says nothing
+                # about landing, so the certifying order answers
+                sol = self.solve(t, n, Objective.MIN_FUEL, settings=opt.certify_solver)
+                no_point = False
             if not sol.ok:
-                if sol.status is SolveStatus.ERROR:
-                    last_error = sol
+                if sol.status is SolveStatus.ERROR and not (no_point and edge):
+                    last_error, n_errors = sol, n_errors + 1
                 return math.inf
             landed.append(t)
             if best is None or sol.fuel_kg < best.fuel_kg:
@@ -463,25 +552,47 @@ class _ReplanRun:
         def left() -> bool:
             return len(self.probes) < opt.search_probes
 
+        certified = ""
         try:
             f_go = f(t_go)
             if math.isfinite(f_go):
-                self._golden(f, left, lo, (t_go, f_go), min(t_go + w, hi))
+                if edge:
+                    # shorter times where there may be slack: the first search of a flight
+                    # (the release plan had another grid), or after a search that lengthened
+                    # the time (what it added may have been needed for that state only)
+                    shift = self.owner.last_shift_s
+                    if opt.shorter_times is ShorterTimes.ALWAYS or (
+                        opt.shorter_times is ShorterTimes.WHERE_SLACK and shift is None
+                    ):
+                        self._shorten(f, left, t_go, floor_t, w)
+                    elif opt.shorter_times is ShorterTimes.WHERE_SLACK and (
+                        shift >= opt.t_f_tolerance_s * (1.0 - 1e-9)
+                    ):
+                        self._shorten(f, left, t_go, floor_t, shift)
+                else:
+                    self._golden(f, left, lo, (t_go, f_go), min(t_go + w, hi))
             else:
-                self._extend(f, left, t_go, opt.search_extend_step_s, hi)
+                self._extend(f, left, t_go, hi)
+                if best is None and edge:
+                    # QOCO has no certificate: what it did not solve, the certifying order does
+                    f(max(tried), opt.certify_solver)
+                    certified = f" (solved by {best.solver})" if best is not None else ""
                 if best is None and left() and lo < t_go:
-                    f(lo)
+                    f(lo, opt.certify_solver if edge else None)
         except _Deadline:
             pass
-        window = f"t_go in [{lo:.3f}, {hi:.3f}] s"
+        if edge:
+            self.bracket = (min(tried), max(tried))
+        window = f"t_go in [{self.bracket[0]:.3f}, {self.bracket[1]:.3f}] s"
         if best is not None:
+            how = "the shortest landing time" if edge else "minimum propellant"
             return self._result(
                 best, GuidanceStatus.OPTIMAL,
-                f"re-plan: pinpoint landing, minimum propellant over {window} "
-                f"(t_go {best.t_f_s:.3f} s, {t_go:.3f} s left on the previous path)",
+                f"re-plan: pinpoint landing, {how} over {window} (t_go {best.t_f_s:.3f} s, "
+                f"{t_go:.3f} s left on the previous path){certified}",
             )  # fmt: skip
-        if last_error is not None and all(_status(p) is SolveStatus.ERROR for p in self.probes):
-            return _failure(last_error)
+        if last_error is not None and n_errors == len(tried):
+            return _failure(last_error)  # every probe a solver error: no answer, not "no landing"
         try:
             t_last = max(tried)
             n = max(n_core, opt.node_count(t_last))
@@ -492,6 +603,16 @@ class _ReplanRun:
                 f"no pinpoint landing for {window}; time budget of {opt.time_budget_s:g} s "
                 "spent before a minimum-landing-error re-plan",
             )
+
+    def _shorten(self, f, left, t_go: float, floor_t: float, step: float) -> None:
+        """t_go lands: shorter times while they land, from ``step`` shorter, the step growing."""
+        opt = self.options
+        good = t_go
+        while left() and good - step >= floor_t:
+            t = good - step
+            if not math.isfinite(f(t)):
+                return
+            good, step = t, opt.search_extend_growth * step
 
     def _golden(self, f, left, lo: float, mid_value: tuple[float, float], hi: float) -> None:
         """Golden-section on (lo, mid, hi), given (mid, f(mid)) with mid landing."""
@@ -519,18 +640,19 @@ class _ReplanRun:
                 else:
                     a = x
 
-    def _extend(self, f, left, t_go: float, step: float, hi: float) -> None:
-        """t_go does not land: longer times, doubling the step, then bisect the edge."""
-        bad, good = t_go, None
+    def _extend(self, f, left, t_go: float, hi: float) -> None:
+        """t_go does not land: longer times, the step growing, then bisect the edge."""
+        opt = self.options
+        bad, good, step = t_go, None, opt.search_extend_step_s
         while left() and bad < hi:
             t = min(bad + step, hi)
             if math.isfinite(f(t)):
                 good = t
                 break
-            bad, step = t, 2.0 * step
+            bad, step = t, opt.search_extend_growth * step
         if good is None:
             return
-        while left() and good - bad > self.options.t_f_tolerance_s:
+        while left() and good - bad > opt.t_f_tolerance_s * (1.0 + 1e-9):
             t = 0.5 * (bad + good)
             if math.isfinite(f(t)):
                 good = t
@@ -574,11 +696,6 @@ def _probe(sol: SocpSolution, objective: Objective) -> Probe:
         objective=objective, n_nodes=sol.n_nodes, miss_distance_m=sol.miss_distance_m,
         wall_time_s=sol.wall_time_s, solver_time_s=sol.solver_time_s, solver=sol.solver,
     )  # fmt: skip
-
-
-def _status(probe: Probe) -> SolveStatus:
-    """A probe's status as the enum, whether the probe holds the enum or its value."""
-    return SolveStatus(probe.status)
 
 
 def _miss_of(sol: SocpSolution) -> float:

@@ -27,7 +27,14 @@ from guidance_cases import PAPER_VEHICLE, TARGET_M, paper_problem
 
 from lander_core.types import GuidanceStatus
 from lander_guidance import GuidancePlanner, resimulate
-from lander_guidance.replan import CERTIFY_SOLVER, FlightState, Replanner, ReplanOptions
+from lander_guidance.replan import (
+    CERTIFY_SOLVER,
+    FlightState,
+    Replanner,
+    ReplanOptions,
+    SearchRule,
+    ShorterTimes,
+)
 from lander_guidance.sampling import resample_path, sample_path
 from lander_guidance.search import GuidanceResult
 from lander_guidance.socp import Objective, SolverSettings, SolveStatus
@@ -94,27 +101,118 @@ def test_a_resolve_on_the_plans_own_grid_returns_the_rest_of_the_plan(
     np.testing.assert_allclose(result.path.pos_world_m[-1], TARGET_M, atol=1e-5)
 
 
+def _fresh(replanners, r0, options=DEFAULT) -> Replanner:
+    """A re-planner of its own (no search behind it) on the builds of the default one."""
+    return Replanner(paper_problem(r0), options, replanners[(r0, "default")].planner)
+
+
 @pytest.mark.parametrize("r0", R0S)
 @pytest.mark.parametrize("fraction", [0.0, 0.3, 0.6, 0.9])
-def test_a_replan_at_the_default_rate_returns_the_rest_of_the_plan(
-    releases, replanners, r0, fraction
-):
+def test_a_replan_on_the_plan_keeps_the_time_left_in_one_solve(releases, replanners, r0, fraction):
+    # mid-flight, after a search that kept its time: the time left lands and is kept
     release = releases[r0]
     path = release.path
     k = int(round(fraction * (path.n_nodes - 1)))
     t_go = path.t_f_s - path.t_s[k]
-    rp = replanners[(r0, "default")]
+    rp = _fresh(replanners, r0)
+    rp.last_shift_s = 0.0
     result = rp.replan(_on_plan(path, k), path.t_s[k], release)
     assert result.status is GuidanceStatus.OPTIMAL, result.reason
-    # the short search keeps the time left: the plan was optimal
-    assert result.t_f_s == pytest.approx(t_go, abs=rp.options.t_f_tolerance_s)
-    assert 1 < len(result.probes) <= rp.options.search_probes
-    assert result.n_nodes == rp.options.node_count(t_go + rp.options.search_half_width_s)
+    assert len(result.probes) == 1 and result.t_f_s == t_go
+    assert result.n_nodes == rp.options.node_count(t_go + rp.options.search_extend_step_s)
+    assert rp.last_shift_s == 0.0
     fuel, tail, dev = _tail_agreement(result, path, k)
     assert fuel == pytest.approx(tail, rel=5e-4)
     assert dev < 0.5
     fixed = rp.resolve(_on_plan(path, k), t_go)
     assert fixed.ok and fixed.n_nodes == rp.options.node_count(t_go)
+
+
+@pytest.mark.parametrize("r0", R0S)
+def test_the_first_replan_of_a_flight_also_tries_shorter_times(releases, replanners, r0):
+    release = releases[r0]
+    path = release.path
+    k = path.n_nodes // 4
+    t_go = path.t_f_s - path.t_s[k]
+    rp = _fresh(replanners, r0)
+    assert rp.last_shift_s is None
+    result = rp.replan(_on_plan(path, k), path.t_s[k], release)
+    assert result.status is GuidanceStatus.OPTIMAL, result.reason
+    first, second = result.probes[0], result.probes[1]
+    assert first.t_f_s == t_go and SolveStatus(first.status) is SolveStatus.OPTIMAL
+    assert second.t_f_s == pytest.approx(t_go - rp.options.search_half_width_s)
+    assert all(p.t_f_s <= t_go for p in result.probes)  # never longer: the time left landed
+    # the shortest time that landed is kept, at no more propellant than the time left's
+    landed = [p for p in result.probes if SolveStatus(p.status) is SolveStatus.OPTIMAL]
+    assert result.t_f_s == min(p.t_f_s for p in landed)
+    assert result.fuel_kg <= first.fuel_kg + 1e-9
+    assert rp.last_shift_s == pytest.approx(result.t_f_s - t_go)
+
+
+def test_a_search_that_lengthened_the_time_is_followed_by_one_that_tries_to_take_it_back(
+    releases, replanners
+):
+    r0 = R0S[0]
+    release = releases[r0]
+    path = release.path
+    rp = _fresh(replanners, r0)
+    rp.last_shift_s = 0.0
+    # 0.2 m/s more descent speed late in the flight: the time left does not land
+    k = int(0.7 * (path.n_nodes - 1))
+    off = replace(_on_plan(path, k), vel_world_m_s=path.vel_world_m_s[k] + [0.0, 0.0, -0.2])
+    longer = rp.replan(off, path.t_s[k], release)
+    assert longer.status is GuidanceStatus.OPTIMAL, longer.reason
+    shift = rp.last_shift_s
+    assert shift == pytest.approx(longer.t_f_s - (path.t_f_s - path.t_s[k])) and shift > 0.0
+    # half a second later the vehicle is back on the release plan, ahead of the longer path:
+    # the next search tries the time left less what the last one added, and it lands
+    t1 = path.t_s[k] + 0.5
+    s = sample_path(path, [t1])
+    back = FlightState(s.pos_world_m[0], s.vel_world_m_s[0], float(s.mass_kg[0]))
+    t_left = longer.t_f_s - 0.5
+    again = rp.replan(back, 0.5, longer)
+    assert again.status is GuidanceStatus.OPTIMAL, again.reason
+    assert again.probes[0].t_f_s == pytest.approx(t_left)
+    assert again.probes[1].t_f_s == pytest.approx(t_left - shift)
+    assert SolveStatus(again.probes[1].status) is SolveStatus.OPTIMAL
+    assert again.t_f_s <= t_left - shift + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("rule", "n_probes"), [(ShorterTimes.NEVER, 1), (ShorterTimes.ALWAYS, 2)]
+)  # fmt: skip
+def test_shorter_times_never_and_always(releases, replanners, rule, n_probes):
+    r0 = R0S[1]
+    release = releases[r0]
+    path = release.path
+    k = path.n_nodes // 2
+    rp = _fresh(replanners, r0, replace(DEFAULT, shorter_times=rule))
+    rp.last_shift_s = 0.0  # mid-flight, after a search that kept its time
+    result = rp.replan(_on_plan(path, k), path.t_s[k], release)
+    assert result.status is GuidanceStatus.OPTIMAL, result.reason
+    assert len(result.probes) >= n_probes
+    if rule is ShorterTimes.NEVER:
+        assert len(result.probes) == 1
+    else:
+        assert result.probes[1].t_f_s < result.probes[0].t_f_s
+
+
+def test_the_golden_section_rule_searches_a_window_around_the_time_left(releases, replanners):
+    r0 = R0S[0]
+    release = releases[r0]
+    path = release.path
+    k = path.n_nodes // 3
+    t_go = path.t_f_s - path.t_s[k]
+    golden = replace(DEFAULT, search_rule=SearchRule.GOLDEN, search_half_width_s=0.3,
+                     search_probes=5)  # fmt: skip
+    rp = _fresh(replanners, r0, golden)
+    result = rp.replan(_on_plan(path, k), path.t_s[k], release)
+    assert result.status is GuidanceStatus.OPTIMAL, result.reason
+    # the plan was optimal: the window's search keeps the time left to its tolerance
+    assert result.t_f_s == pytest.approx(t_go, abs=golden.t_f_tolerance_s)
+    assert 1 < len(result.probes) <= golden.search_probes
+    times = [p.t_f_s for p in result.probes]
+    assert min(times) == pytest.approx(t_go - 0.3) and max(times) == pytest.approx(t_go + 0.3)
 
 
 def test_node_counts_by_hand():
@@ -210,7 +308,10 @@ def test_a_solver_failure_is_a_status(releases):
     r0 = R0S[0]
     path = releases[r0].path
     starved = SolverSettings(solvers=("ECOS",), max_iters=1)
-    rp = Replanner(paper_problem(r0), replace(DEFAULT, solver=starved, certify_solver=starved))
+    rp = Replanner(
+        paper_problem(r0),
+        replace(DEFAULT, solver=starved, certify_solver=starved, probe_solver=starved),
+    )
     result = rp.replan(_on_plan(path, 10), path.t_s[10], releases[r0])
     assert result.status is GuidanceStatus.ERROR
     assert "solver failure" in result.reason
@@ -311,7 +412,13 @@ def test_fast_and_reference_solvers_give_the_same_replan(releases):
     path = release.path
     fast = Replanner(paper_problem(r0), DEFAULT)
     reference = Replanner(
-        paper_problem(r0), replace(DEFAULT, solver=CERTIFY_SOLVER, certify_solver=CERTIFY_SOLVER)
+        paper_problem(r0),
+        replace(
+            DEFAULT,
+            solver=CERTIFY_SOLVER,
+            certify_solver=CERTIFY_SOLVER,
+            probe_solver=CERTIFY_SOLVER,
+        ),
     )
     rng = np.random.default_rng(5)
     for k in (20, 60, 100):
