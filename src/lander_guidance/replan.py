@@ -552,6 +552,11 @@ class _ReplanRun:
         def left() -> bool:
             return len(self.probes) < opt.search_probes
 
+        def refine(t: float) -> float:
+            # a probe that places the edge or takes slack back: QOCO, then ECOS to certify what
+            # QOCO did not solve (near the edge QOCO converges slowly and may miss a landing)
+            return f(t, opt.solver if edge else None)
+
         certified = ""
         try:
             f_go = f(t_go)
@@ -564,15 +569,15 @@ class _ReplanRun:
                     if opt.shorter_times is ShorterTimes.ALWAYS or (
                         opt.shorter_times is ShorterTimes.WHERE_SLACK and shift is None
                     ):
-                        self._shorten(f, left, t_go, floor_t, w)
+                        self._shorten(refine, left, t_go, floor_t, w)
                     elif opt.shorter_times is ShorterTimes.WHERE_SLACK and (
                         shift >= opt.t_f_tolerance_s * (1.0 - 1e-9)
                     ):
-                        self._shorten(f, left, t_go, floor_t, shift)
+                        self._shorten(refine, left, t_go, floor_t, shift)
                 else:
                     self._golden(f, left, lo, (t_go, f_go), min(t_go + w, hi))
             else:
-                self._extend(f, left, t_go, hi)
+                self._extend(f, refine, left, t_go, hi)
                 if best is None and edge:
                     # QOCO has no certificate: what it did not solve, the certifying order does
                     f(max(tried), opt.certify_solver)
@@ -640,8 +645,9 @@ class _ReplanRun:
                 else:
                     a = x
 
-    def _extend(self, f, left, t_go: float, hi: float) -> None:
-        """t_go does not land: longer times, the step growing, then bisect the edge."""
+    def _extend(self, f, refine, left, t_go: float, hi: float) -> None:
+        """t_go does not land: longer times (``f``), the step growing, then bisect the edge
+        (``refine``)."""
         opt = self.options
         bad, good, step = t_go, None, opt.search_extend_step_s
         while left() and bad < hi:
@@ -654,7 +660,7 @@ class _ReplanRun:
             return
         while left() and good - bad > opt.t_f_tolerance_s * (1.0 + 1e-9):
             t = 0.5 * (bad + good)
-            if math.isfinite(f(t)):
+            if math.isfinite(refine(t)):
                 good = t
             else:
                 bad = t
