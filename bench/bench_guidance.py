@@ -49,6 +49,7 @@ import numpy as np
 from lander_guidance import Discretisation, GuidancePlanner, GuidanceProblem, Vehicle
 from lander_guidance.replan import (
     FAST_SOLVER,
+    REPLAN_SOLVER,
     FlightState,
     Replanner,
     ReplanOptions,
@@ -437,7 +438,7 @@ def _replan_variants(opts: ReplanOptions) -> dict[str, ReplanOptions]:
         "previous search": previous,
         "previous, ref. solvers": replace(previous, solver=REFERENCE, certify_solver=REFERENCE),
         "probes to ECOS": replace(opts, probe_solver=CERTIFY_SOLVER),
-        "probes QOCO+ECOS": replace(opts, probe_solver=FAST_SOLVER),
+        "probes QOCO+ECOS": replace(opts, probe_solver=REPLAN_SOLVER),
         "no shorter times": replace(opts, shorter_times=ShorterTimes.NEVER),
         "shorter times always": replace(opts, shorter_times=ShorterTimes.ALWAYS),
         "extension from 0.05 s": replace(opts, search_extend_step_s=0.05),

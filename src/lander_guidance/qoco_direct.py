@@ -18,11 +18,14 @@ Limits that shape how it is used (measured on the landing SOCP, see ``bench/benc
 * Iterative refinement of the KKT solves hits its own limit on every step here without
   changing the result; it is off by default (``SolverSettings.qoco_max_ir_iters``).
 * The objective is linear (no P), so the KKT matrix's first block is only QOCO's static
-  regularisation, 1e-13 by default. At that value a feasible re-plan of the improved GNC's
-  flights took up to 73 iterations (and 5 % of 279 went over 30); at :data:`STATIC_REG_P`
-  (1e-9) at most 27, the median unchanged (16), and the propellant the same to 3e-6 relative
-  of ECOS's (``bench/bench_guidance.py``, section resolve). The answer is still checked on the
-  problem data (:meth:`QocoDirect.check`).
+  regularisation (``SolverSettings.qoco_static_reg``; QOCO's default 1e-13). On the improved
+  GNC's re-plans (5 nodes/s, thrust cone and lateral jerk bound) a landing probe took up to 73
+  iterations at 1e-13 and at most 27 at :data:`STATIC_REG_P` (1e-9), the median unchanged (16),
+  the propellant the same as ECOS's to 3e-6 relative (``bench/bench_guidance.py``, section
+  replan); on the paper's release problems at 15 nodes/s the same setting makes QOCO fail the
+  check on 1 to 4 of 18 probes that land (ECOS then answers), so the re-plan's solver orders
+  set it and the release planner's does not. Every answer is checked on the problem data
+  (:meth:`QocoDirect.check`).
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ import numpy as np
 
 from lander_guidance.ecos_direct import ConeData, ConeProgram
 
-#: QOCO's static regularisation of the KKT matrix's first block (its default: 1e-13)
+#: the static regularisation of the KKT matrix's first block the re-plan's solver orders set
+#: (QOCO's own default: 1e-13)
 STATIC_REG_P = 1e-9
 
 #: QOCO's status strings (qoco.interface)
@@ -76,7 +80,6 @@ class QocoDirect(ConeProgram):
         import qoco
 
         d = self.fill()
-        opts = {"kkt_static_reg_P": STATIC_REG_P, **opts}
         if self._solver is None:
             solver = qoco.QOCO()
             q = np.asarray(self.dims["q"], dtype=np.int32)

@@ -69,7 +69,7 @@ from lander_core.problem import ProblemError
 from lander_core.types import GuidancePath, GuidanceStatus
 from lander_guidance import flyable
 from lander_guidance.problem import Discretisation, GuidanceProblem
-from lander_guidance.qoco_direct import NO_FEASIBLE_POINT
+from lander_guidance.qoco_direct import NO_FEASIBLE_POINT, STATIC_REG_P
 from lander_guidance.search import (
     GuidanceOptions,
     GuidancePlanner,
@@ -88,8 +88,11 @@ from lander_guidance.socp import (
 )
 
 #: QOCO first (setup reused), ECOS to certify what QOCO cannot, Clarabel last: for a solve
-#: expected to land.
+#: expected to land (the release planner's fast order).
 FAST_SOLVER = SolverSettings(solvers=("QOCO", "ECOS", "CLARABEL"))
+#: the same order for a re-plan, QOCO with the static regularisation that keeps it within 27
+#: iterations on the improved GNC's re-plans (``qoco_direct.STATIC_REG_P``)
+REPLAN_SOLVER = replace(FAST_SOLVER, qoco_static_reg=STATIC_REG_P)
 #: ECOS first: for a solve that may not land. ECOS certifies infeasibility in 7-9 iterations;
 #: QOCO has no certificate and runs to its iteration limit first.
 CERTIFY_SOLVER = SolverSettings(solvers=("ECOS", "CLARABEL"))
@@ -99,7 +102,7 @@ CERTIFY_SOLVER = SolverSettings(solvers=("ECOS", "CLARABEL"))
 #: regularisation (``qoco_direct``) the landing probes of the improved GNC's flights converged
 #: in 10-23 iterations (279 measured); infeasible ones run to the limit. A landing missed at the
 #: limit costs only the time the search then moves by.
-PROBE_SOLVER = SolverSettings(solvers=("QOCO",), qoco_max_iters=25)
+PROBE_SOLVER = SolverSettings(solvers=("QOCO",), qoco_max_iters=25, qoco_static_reg=STATIC_REG_P)
 
 _GOLDEN = (3.0 - math.sqrt(5.0)) / 2.0
 
@@ -169,7 +172,7 @@ class ReplanOptions:
     floor_tolerance_m: float = 0.05  # a start this far below the altitude floor is lifted
     allow_min_landing_error: bool = True
     time_budget_s: float = 0.2  # wall-clock limit; the best landing found so far is kept
-    solver: SolverSettings = field(default_factory=lambda: FAST_SOLVER)  # expected to land
+    solver: SolverSettings = field(default_factory=lambda: REPLAN_SOLVER)  # expected to land
     certify_solver: SolverSettings = field(default_factory=lambda: CERTIFY_SOLVER)  # may not
     #: EDGE: every probe of the search; one for which QOCO finds no feasible point counts as
     #: not landing (no certificate asked for), one that fails otherwise goes to

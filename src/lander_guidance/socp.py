@@ -137,6 +137,8 @@ class SolverSettings:
     #: QOCO: a feasible landing SOCP converges in 12-20 iterations; an infeasible one never does
     qoco_max_iters: int = 40
     qoco_max_ir_iters: int = 0  # iterative refinement steps per KKT solve
+    #: QOCO's static regularisation of the KKT matrix's first block (None: QOCO's, 1e-13)
+    qoco_static_reg: float | None = None
 
 
 @dataclass(frozen=True)
@@ -551,6 +553,8 @@ class LandingSocp:
     def _run_qoco(self, settings: SolverSettings) -> tuple[str, float, str]:
         opts = dict(max_iters=settings.qoco_max_iters, abstol=settings.abstol,
                     reltol=settings.reltol, max_ir_iters=settings.qoco_max_ir_iters)  # fmt: skip
+        if settings.qoco_static_reg is not None:
+            opts["kkt_static_reg_P"] = settings.qoco_static_reg
         if self._qoco is None:
             try:
                 self._qoco = QocoDirect(self.problem, CANON_BACKEND)
