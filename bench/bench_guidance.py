@@ -13,21 +13,26 @@ resolve
     t_f), from a new state each time (the release state moved by up to 1 m and 0.3 m/s), every
     solver path side by side: the calls are interleaved, so a load on the machine hits them all
     alike and the ratios to the reference (ECOS on cvxpy's compiled data, today's path) are the
-    figures to compare. Target: p95 <= 5 ms.
+    figures to compare.
 rate
     The re-plan's node rate: fixed-time re-solves from states on the release plan (t_now = 0,
     2, ... s) at several node rates with the fast path, against the reference at 15 nodes/s:
     wall time, propellant to go, path deviation (both paths evaluated every 1/60 s), the
     lowest point of the path between nodes and the thrust bounds between nodes.
 replan
-    A flight's worth of re-plans (every 0.5 s, each from the path the previous one returned)
-    from states near the release plan (position within 0.3 m, velocity within 0.1 m/s): wall
-    time of ``Replanner.replan`` (the short search) and of ``Replanner.resolve`` (fixed time),
-    beside the reference solver path running the same re-plans. Target: p95 <= 20 ms.
+    The improved GNC's flights (the GNC that re-plans), re-planned every 0.5 s through
+    ``PathService`` from the state of the path in force moved by tracking errors of two sizes,
+    each answer taking over as in flight: the wall time, solves and planned propellant of the
+    default re-plan beside its variants (the reference solvers, the search before, other
+    search rules, solver orders, node rate, thrust room kept by the release plan); then the
+    fixed-time re-solve at the flight's node counts from the same states, the product path and
+    each solver alone on the same compiled data. Targets: re-plan p95 <= 20 ms, fixed-time
+    re-solve p95 <= 5 ms. Ends with the two comparison tables in markdown.
 
 Input sets 3-6 have the guidance inputs of sets 1-2 (wind does not enter the guidance), so the
-resolve, rate and replan sections run sets 1 and 2. One throwaway solve of a small problem runs
-first so that imports and cvxpy's lazy module loading are not charged to input set 1. Every
+resolve, rate and replan sections run sets 1 and 2 (resolve and rate: the paper's problem). One
+throwaway solve of a small problem runs first so that imports and cvxpy's lazy module loading
+are not charged to input set 1. Every
 timing is wall-clock on whatever else the machine runs at the time: compare ratios within one
 run, not figures across runs.
 
@@ -466,6 +471,7 @@ def section_replan(repeat: int) -> dict:
     print("   in force) minus the default's\n")
     worst = {"replan": 0.0, "resolve": 0.0}
     chains_for_resolve = {}
+    rows = {k: [] for k in variants}  # per variant, one dict per (set, error level)
     for set_name in FLIGHT_SETS:
         problem = improved_problem(set_name)
         planner = GuidancePlanner()
@@ -540,9 +546,45 @@ def section_replan(repeat: int) -> dict:
                       f"{ms(np.mean(c)):>6s} ms; kept {kept[key]:>3d}/{len(w)}; "
                       f"{np.mean(solves[key]):.2f} solves; failed {failed[key]}; fuel "
                       f"{dfuel:+6.2f} kg")  # fmt: skip
+                rows[key].append({
+                    "p50": 1e3 * pct(w, 50), "p95": 1e3 * pct(w, 95),
+                    "ratio": pct(w, 95) / ref95, "solves": float(np.mean(solves[key])),
+                    "kept": 100.0 * kept[key] / len(w), "fuel": float(dfuel),
+                })  # fmt: skip
             worst["replan"] = max(worst["replan"], pct(walls["default"], 95))
             print()
-    worst["resolve"] = section_flight_resolve(chains_for_resolve, repeat)
+    worst["resolve"], resolve_rows = section_flight_resolve(chains_for_resolve, repeat)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"summary (markdown; each cell the range over {len(FLIGHT_SETS)} flights x "
+          f"{len(ERROR_LEVELS)} error levels, {repeat} chain(s) each; load average now "
+          f"{load:.2f} on {os.cpu_count()} cores):\n")  # fmt: skip
+    print(
+        "| re-plan variant | wall p50 ms | wall p95 ms | p95 / reference's | solves per re-plan "
+        "| time left landed | flight's planned propellant vs default |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for key, cells in rows.items():
+        print(
+            f"| {key} | {_span(cells, 'p50', '.1f')} | {_span(cells, 'p95', '.1f')} | "
+            f"{_span(cells, 'ratio', '.2f')}x | {_span(cells, 'solves', '.2f')} | "
+            f"{_span(cells, 'kept', '.0f')} % | {_span(cells, 'fuel', '+.1f')} kg |"
+        )
+    print()
+    print(
+        "| fixed-time re-solve at the flight's node counts | p50 ms | p95 ms | p50 / "
+        "reference's | solved | iterations p50 / max | objective vs ECOS |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for key, cells in resolve_rows.items():
+        iters = (f"{_span(cells, 'it50', '.0f')} / {_span(cells, 'itmax', '.0f')}"
+                 if "it50" in cells[0] else "")  # fmt: skip
+        solved = f"{_span(cells, 'solved', '.0f')} %" if "solved" in cells[0] else ""
+        drift = f"{max(c['drift'] for c in cells):.0e}" if "drift" in cells[0] else ""
+        print(
+            f"| {key} | {_span(cells, 'p50', '.1f')} | {_span(cells, 'p95', '.1f')} | "
+            f"{_span(cells, 'ratio', '.2f')}x | {solved} | {iters} | {drift} |"
+        )
+    print()
     print(f"re-plan (default options) wall p95 over the improved GNC's flights: "
           f"{ms(worst['replan'])} ms; target {TARGET_REPLAN_MS:g} ms: "
           f"{verdict(worst['replan'], TARGET_REPLAN_MS)}")  # fmt: skip
@@ -550,6 +592,13 @@ def section_replan(repeat: int) -> dict:
           f"wall p95: {ms(worst['resolve'])} ms; target {TARGET_RESOLVE_MS:g} ms: "
           f"{verdict(worst['resolve'], TARGET_RESOLVE_MS)}\n")  # fmt: skip
     return worst
+
+
+def _span(cells: list[dict], key: str, fmt: str) -> str:
+    """The range of ``key`` over ``cells`` ("a-b", or "a" when equal at that precision)."""
+    lo, hi = min(c[key] for c in cells), max(c[key] for c in cells)
+    a, b = format(lo, fmt), format(hi, fmt)
+    return a if a == b else f"{a} to {b}" if lo < 0 or "+" in fmt else f"{a}-{b}"
 
 
 def _resolve_solvers():
@@ -630,6 +679,7 @@ def section_flight_resolve(chains, repeat: int) -> float:
     print("   (every solver agreeing), p50 / p95; iterations p50 / max; objective vs ECOS\n")
     solvers = _resolve_solvers()
     worst = 0.0
+    rows: dict[str, list[dict]] = {}
     for (set_name, level), (problem, requests) in chains.items():
         gate = flyable.socp_problem(replace(problem, time_of_flight_s=None))
         descent = problem.terminal_descent.duration_s
@@ -688,9 +738,15 @@ def section_flight_resolve(chains, repeat: int) -> float:
                          f"{max(good)}, objective {drift[key]:.1e} rel")  # fmt: skip
             print(f"  {key:38s} {ms(pct(w, 50)):>6s} / {ms(pct(w, 95)):>6s} ms "
                   f"({pct(w, 50) / ref50:4.2f}x ref p50){extra}")  # fmt: skip
+            cell = {"p50": 1e3 * pct(w, 50), "p95": 1e3 * pct(w, 95),
+                    "ratio": pct(w, 50) / ref50}  # fmt: skip
+            if key in iters:
+                cell.update(it50=float(np.median(good)), itmax=float(max(good)),
+                            solved=100.0 * len(good) / len(w), drift=drift[key])  # fmt: skip
+            rows.setdefault(key, []).append(cell)
         worst = max(worst, pct(walls["Replanner.resolve, default"], 95))
         print()
-    return worst
+    return worst, rows
 
 
 # --------------------------------------------------------------------------------------------
