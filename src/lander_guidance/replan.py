@@ -40,19 +40,35 @@ Node rate (fewer nodes towards the end)
     upper thrust bound, and the coarser grid moves the shortest landing time past it).
     ``lander_guidance.sampling`` gives a path at any node rate, exactly for the planned thrust.
 
-Search
-    From a state off the plan the time left often does not land at all: the release plan
-    brakes at the upper thrust bound, so 0.1 m/s of extra speed cannot be absorbed in the same
-    time. The short search (:meth:`_ReplanRun.search`) therefore tries longer times when the
-    time left fails, and otherwise refines around it.
+Search (``SearchRule.EDGE``, the default)
+    The improved GNC's vehicle hovers at about its initial weight, so its propellant grows with
+    the time of flight at about the hover burn (27 kg/s): the least propellant is the shortest
+    time that lands, and the plan rides the upper thrust bound. A re-plan from a state near the
+    path in force therefore first tries the time left on it and keeps it when it lands (one
+    solve). When it does not (the state needs a little more braking than the bound allows in
+    the time left), longer times are tried, ``search_extend_step_s`` (0.02 s) longer first, the
+    step growing threefold, and the edge is bisected to ``t_f_tolerance_s``. In the offline
+    flights of the six input sets the time left landed in about half the re-plans and 0.02 s
+    more in nearly all the others (the controller flies a little behind its plan), 1.5 solves
+    a re-plan on average (``bench/bench_guidance.py``, section replan, and README). Shorter
+    times are tried only where slack was measured to come from (``ShorterTimes.WHERE_SLACK``):
+    at the first re-plan of a flight (the release plan was made at 15 nodes/s; the re-plan's
+    grid lands about 0.06 s sooner) and after a search that lengthened the time by more than
+    one step, by what it added (an extension needed for one state's error is mostly not needed
+    half a second later). ``Replanner.last_shift_s`` keeps what the last search moved;
+    :meth:`Replanner.prepare` starts a flight. ``SearchRule.GOLDEN`` keeps the search before:
+    a golden section over a window around the time left (about five solves a re-plan).
 
 Solver
-    A probe expected to land (the fixed-time re-solve, and a search probe longer than a time
-    that landed) goes to ``FAST_SOLVER``: QOCO with its setup kept between solves, about 0.6x
-    the reference's time, then ECOS, then Clarabel. A probe that may not land goes to
-    ``CERTIFY_SOLVER`` (ECOS first): QOCO has no infeasibility certificate and would spend its
-    whole iteration limit first. Both solve the same cvxpy problems as the reference path (the
-    planner's default order); tests compare them.
+    The probes of the search go to QOCO alone (``PROBE_SOLVER``, setup kept, at most 25
+    iterations): QOCO has no infeasibility certificate, so a probe for which it finds no
+    feasible point (``qoco_direct.NO_FEASIBLE_POINT``) counts as not landing and the search
+    moves on, instead of ECOS spending 7-12 iterations to certify it; any other QOCO failure
+    goes to ``CERTIFY_SOLVER`` (ECOS, then Clarabel). The probes that place the edge or take
+    slack back, where QOCO converges slowly, and the fixed-time re-solve go to
+    ``REPLAN_SOLVER`` (QOCO, then ECOS, then Clarabel). The re-plan's QOCO runs with a static
+    regularisation of 1e-9 (``qoco_direct.STATIC_REG_P``). All solve the same cvxpy problems as
+    the reference path (the planner's default order, ECOS first); tests compare them.
 """
 
 from __future__ import annotations
@@ -142,8 +158,9 @@ class ShorterTimes(enum.Enum):
 
     NEVER = "never"
     #: the first search of a flight (the release plan was made on another grid) and a search
-    #: after one that lengthened the time (what it added may have been needed for that state
-    #: only): the two measured sources of slack; otherwise the time left is kept (one solve)
+    #: after one that lengthened the time by more than one step (what it added may have been
+    #: needed for that state only): the two measured sources of slack; otherwise the time left
+    #: is kept (one solve)
     WHERE_SLACK = "where_slack"
     ALWAYS = "always"
 
@@ -158,8 +175,8 @@ class ReplanOptions:
     search_rule: SearchRule = SearchRule.EDGE
     shorter_times: ShorterTimes = ShorterTimes.WHERE_SLACK
     #: EDGE: the first shorter time is this much shorter (after a search that lengthened the
-    #: time: by what it added), the step growing by ``search_extend_growth`` while they land;
-    #: GOLDEN: the window's half width
+    #: time by more than ``search_extend_step_s``: by what it added), the step growing by
+    #: ``search_extend_growth`` while they land; GOLDEN: the window's half width
     search_half_width_s: float = 0.05
     #: when the time left does not land: longer times, up to this much longer, in steps that
     #: start at ``search_extend_step_s`` and grow by ``search_extend_growth``
@@ -491,15 +508,18 @@ class _ReplanRun:
     def search(self, t_go: float) -> GuidanceResult:
         """A landing near ``t_go`` to go, the least propellant the search finds.
 
-        EDGE (the default): ``t_go`` lands, and shorter times are tried, ``search_half_width_s``
-        shorter first, the step growing by ``search_extend_growth``, while they land; the
-        shortest that landed is kept. It does not (the state is a little off a path that rides
-        the upper thrust bound, so a landing needs more time): longer times, the step starting
-        at ``search_extend_step_s`` and growing likewise, up to ``search_extend_s``, then the
-        edge between the last time that does not land and the first that does is bisected to
-        ``t_f_tolerance_s``. Every probe goes to ``probe_solver`` (QOCO alone). When no probe
-        landed, the longest time tried is solved again by ``certify_solver``, which certifies
-        what QOCO cannot.
+        EDGE (the default): ``t_go`` lands, and is kept; by ``shorter_times``, shorter times
+        are tried first where slack may be (the first search of a flight: ``search_half_width_s``
+        shorter; after one that lengthened the time by more than a step: by what it added), the
+        step growing by ``search_extend_growth`` while they land, the shortest that landed
+        kept. It does not (the state is a little off a path that rides the upper thrust bound,
+        so a landing needs more time): longer times, the step starting at
+        ``search_extend_step_s`` and growing likewise, up to ``search_extend_s``, then the edge
+        between the last time that does not land and the first that does is bisected to
+        ``t_f_tolerance_s``. The time left and the longer steps go to ``probe_solver`` (QOCO
+        alone); the bisection and the shorter times, where QOCO converges slowly, to ``solver``
+        (QOCO, then ECOS). When no probe landed, the longest time tried is solved again by
+        ``certify_solver``, which certifies what QOCO cannot.
 
         GOLDEN: ``t_go`` lands, and a golden section over t_go - w, t_go, t_go + w (w =
         ``search_half_width_s``) looks for less propellant; it does not, and the extension
@@ -567,14 +587,15 @@ class _ReplanRun:
                 if edge:
                     # shorter times where there may be slack: the first search of a flight
                     # (the release plan had another grid), or after a search that lengthened
-                    # the time (what it added may have been needed for that state only)
+                    # the time by more than a step (what it added may have been needed for
+                    # that state only)
                     shift = self.owner.last_shift_s
                     if opt.shorter_times is ShorterTimes.ALWAYS or (
                         opt.shorter_times is ShorterTimes.WHERE_SLACK and shift is None
                     ):
                         self._shorten(refine, left, t_go, floor_t, w)
                     elif opt.shorter_times is ShorterTimes.WHERE_SLACK and (
-                        shift >= opt.t_f_tolerance_s * (1.0 - 1e-9)
+                        shift > opt.search_extend_step_s * (1.0 + 1e-9)
                     ):
                         self._shorten(refine, left, t_go, floor_t, shift)
                 else:
