@@ -28,6 +28,10 @@ replan
     fixed-time re-solve at the flight's node counts from the same states, the product path and
     each solver alone on the same compiled data. Targets: re-plan p95 <= 20 ms, fixed-time
     re-solve p95 <= 5 ms. Ends with the two comparison tables in markdown.
+flights
+    The improved GNC's offline flights of the six input sets (lockstep, re-planning at 2 Hz),
+    each re-plan timed where the guidance serves it: solves, wall and CPU time per re-plan,
+    and the flight's propellant, touchdown speed and miss, in markdown too.
 
 Input sets 3-6 have the guidance inputs of sets 1-2 (wind does not enter the guidance), so the
 resolve, rate and replan sections run sets 1 and 2 (resolve and rate: the paper's problem). One
@@ -750,6 +754,92 @@ def section_flight_resolve(chains, repeat: int) -> float:
 
 
 # --------------------------------------------------------------------------------------------
+# flights: the re-plans of the improved GNC's offline flights, as flown
+# --------------------------------------------------------------------------------------------
+
+
+def section_flights(repeat: int) -> dict:
+    """Each input set flown offline by the improved GNC (lockstep, re-planning at its 2 Hz),
+    every re-plan timed where the guidance serves it (``PathService.replan``)."""
+    from lander_bringup.offline import fly
+    from lander_control.gnc import load_gnc
+    from lander_core.profile import load_profile
+    from lander_core.scenario import load_scenario
+    from lander_guidance.replan import PathService
+
+    class Timed(PathService):
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            self.served = []
+
+        def replan(self, problem, state, time_to_go_s, thrust_accel_m_s2=None):
+            served = super().replan(problem, state, time_to_go_s, thrust_accel_m_s2)
+            self.served.append(served)
+            return served
+
+    print("== flights: the improved GNC's offline flights (lockstep, re-plans at 2 Hz), each")
+    print("   re-plan timed where the guidance serves it; kept: the time left landed (one")
+    print("   solve); CPU: process time of the request, as the summary's replan_cpu_*\n")
+    gnc = load_gnc("improved")
+    rows, walls_all, cpus_all = [], [], []
+    for k in range(1, 7):
+        scenario = load_scenario(f"table2-{k}")
+        profile = load_profile(scenario.profile_name(None))
+        config = gnc.controller_config(profile.name)
+        scenario = gnc.apply(scenario, config)
+        for _ in range(repeat):
+            planner = GuidancePlanner()
+            service = Timed(planner)
+            flown = fly(scenario, profile, control=config, planner=planner, service=service)
+            summary = flown.summary()
+            walls = [s.result.solve_time_s for s in service.served]
+            cpus = [s.cpu_time_s for s in service.served]
+            solves = [len(s.result.probes) for s in service.served]
+            kept = sum(
+                bool(s.result.probes)
+                and SolveStatus(s.result.probes[0].status) is SolveStatus.OPTIMAL
+                for s in service.served
+            )
+            walls_all += walls
+            cpus_all += cpus
+            row = {
+                "set": scenario.name, "outcome": summary.get("outcome", "?"),
+                "replans": len(walls), "kept": kept, "solves": float(np.mean(solves)),
+                "p50": 1e3 * pct(walls, 50), "p95": 1e3 * pct(walls, 95),
+                "max": 1e3 * max(walls), "cpu50": 1e3 * pct(cpus, 50),
+                "cpu95": 1e3 * pct(cpus, 95), "fuel": summary["fuel_used_kg"],
+                "speed": summary["touchdown_speed_m_s"], "miss": summary["miss_horizontal_m"],
+            }  # fmt: skip
+            rows.append(row)
+            print(f"{row['set']}: {row['outcome']}, {row['replans']} re-plans, kept "
+                  f"{row['kept']}, {row['solves']:.2f} solves; wall p50 {row['p50']:.1f} p95 "
+                  f"{row['p95']:.1f} max {row['max']:.1f} ms; CPU p50 {row['cpu50']:.1f} p95 "
+                  f"{row['cpu95']:.1f} ms; propellant {row['fuel']:.1f} kg, touchdown "
+                  f"{row['speed']:.3f} m/s, miss {row['miss']:.3f} m")  # fmt: skip
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"\nall {len(walls_all)} re-plans: wall p50 {ms(pct(walls_all, 50))} p95 "
+        f"{ms(pct(walls_all, 95))} ms, CPU p50 {ms(pct(cpus_all, 50))} p95 "
+        f"{ms(pct(cpus_all, 95))} ms; target (wall p95) {TARGET_REPLAN_MS:g} ms: "
+        f"{verdict(pct(walls_all, 95), TARGET_REPLAN_MS)}; load average now {load:.2f}\n"
+    )
+    print(
+        "| input set | re-plans | time left kept | solves per re-plan | wall p50 / p95 / max "
+        "ms | CPU p50 / p95 ms | propellant used | touchdown speed | miss (horizontal) |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(
+            f"| {r['set']} | {r['replans']} | {r['kept']} | {r['solves']:.2f} | "
+            f"{r['p50']:.1f} / {r['p95']:.1f} / {r['max']:.1f} | {r['cpu50']:.1f} / "
+            f"{r['cpu95']:.1f} | {r['fuel']:.1f} kg | {r['speed']:.3f} m/s | "
+            f"{r['miss']:.3f} m |"
+        )
+    print()
+    return {"flights_p95_s": pct(walls_all, 95)}
+
+
+# --------------------------------------------------------------------------------------------
 # codegen: a generated custom solver (opt-in; needs qocogen, which the project does not install)
 # --------------------------------------------------------------------------------------------
 
@@ -830,6 +920,7 @@ SECTIONS = {
     "resolve": section_resolve,
     "rate": section_rate,
     "replan": section_replan,
+    "flights": section_flights,
 }
 #: opt-in sections (not in "all")
 EXTRA = {"codegen": section_codegen}
