@@ -22,7 +22,9 @@ control:                              # parameters of config/nodes/control.yaml
                                       # four upper thrusters lit at their minimum
   replan_hz: 2.0                      # re-plan from the current state twice a second ...
   replan_error_m: 0.5                 # ... and whenever the position error passes 0.5 m
-                                      # (README, "Re-planning"; --replan-hz 0 turns it off)
+                                      # (README, "Re-planning"; --replan-hz 0 turns it off);
+                                      # how the guidance re-plans (search, solvers): the
+                                      # defaults of lander_guidance.replan.ReplanOptions
 guidance:                             # plan options, set on every scenario flown
   constraints:
     max_thrust_tilt_deg: attitude_limit   # thrust pointing within the controller's tilt limit
