@@ -204,9 +204,9 @@ class OfflineEngine:
         if config.replan_hz <= 0.0:
             return None
         if self._paths is None:
-            from lander_guidance.replan import PathService
+            from lander_guidance.replan import PathService, repeatable
 
-            self._paths = PathService(self._planner)
+            self._paths = PathService(self._planner, repeatable())  # offline: repeatable
         return self._paths
 
     def close(self) -> None:

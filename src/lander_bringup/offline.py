@@ -38,7 +38,7 @@ from lander_core.profile import DEFAULT_PROFILE, VehicleProfile, load_profile
 from lander_core.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
 from lander_core.types import FlightPhase, GuidanceStatus, Outcome, ThrustCommand, VehicleState
 from lander_core.validate import ConfigError
-from lander_guidance.replan import FlightState, PathService
+from lander_guidance.replan import FlightState, PathService, repeatable
 from lander_guidance.search import GuidancePlanner, GuidanceResult
 from lander_sim.config import SimConfig
 from lander_sim.outcome import EpisodeResult, release_refusal
@@ -223,7 +223,7 @@ def fly(
         config = control if control is not None else ControllerConfig()
         replanning = config.replan_hz > 0.0
         if replanning:
-            service = service or PathService(planner)
+            service = service or PathService(planner, repeatable())
             problem = scenario.guidance_problem(
                 profile, initial_pos_m=state.pos_world_m, initial_vel_m_s=state.vel_world_m_s
             )
@@ -456,7 +456,7 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
     planner = GuidancePlanner()
-    service = PathService(planner)
+    service = PathService(planner, repeatable())
     flights, summaries = [], []
     for number in range(1, args.episodes + 1):
         flown = fly(

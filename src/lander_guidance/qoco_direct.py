@@ -74,6 +74,13 @@ class QocoDirect(ConeProgram):
         self._opts: dict[str, object] = {}
         self.n_setups = 0
 
+    def forget(self) -> None:
+        """Drop the workspace: the next solve sets up anew. QOCO scales the data of its setup
+        and keeps that scaling for later data, so an answer depends, at its tolerance, on what
+        the workspace was set up with; a flight that must not depend on the flights before it
+        starts from a fresh one."""
+        self._solver, self._opts = None, {}
+
     def solve(self, opts: dict[str, object]):
         """(data, QOCO's result) for the current Parameter values (setup reused after the
         first solve)."""

@@ -188,7 +188,10 @@ class ReplanOptions:
     min_time_of_flight_s: float = 0.2  # no probe is shorter than this
     floor_tolerance_m: float = 0.05  # a start this far below the altitude floor is lifted
     allow_min_landing_error: bool = True
-    time_budget_s: float = 0.2  # wall-clock limit; the best landing found so far is kept
+    #: wall-clock limit; the best landing found so far is kept (None: none, the search ends at
+    #: its probe count only: a run that must repeat exactly, as the offline runner's, cannot
+    #: depend on how loaded the machine is)
+    time_budget_s: float | None = 0.2
     solver: SolverSettings = field(default_factory=lambda: REPLAN_SOLVER)  # expected to land
     certify_solver: SolverSettings = field(default_factory=lambda: CERTIFY_SOLVER)  # may not
     #: EDGE: every probe of the search; one for which QOCO finds no feasible point counts as
@@ -206,6 +209,8 @@ class ReplanOptions:
                     "time_budget_s")  # fmt: skip
         for key in positive:
             value = getattr(self, key)
+            if key == "time_budget_s" and value is None:
+                continue
             if not (_is_number(value) and math.isfinite(value) and value > 0.0):
                 errors.append(f"replan_options.{key}: must be > 0, got {value!r}")
         value = self.floor_tolerance_m
@@ -234,6 +239,12 @@ class ReplanOptions:
         needed = max(int(math.ceil(self.nodes_per_second * t_go_s - 1e-9)), 1)
         step = self.node_count_step
         return max(self.min_nodes, int(math.ceil(needed / step)) * step + 1)
+
+
+def repeatable(options: ReplanOptions | None = None) -> ReplanOptions:
+    """``options`` (default: the defaults) without the wall-clock budget, for runs that must
+    give the same flight on any machine under any load."""
+    return replace(options or ReplanOptions(), time_budget_s=None)
 
 
 def _is_number(value: object) -> bool:
@@ -274,9 +285,11 @@ class Replanner:
 
     # -- warm-up --------------------------------------------------------------------------
     def new_flight(self) -> None:
-        """Forget the last search: the next is the first of a flight (:meth:`prepare` calls
-        this)."""
+        """Forget the last search and the solvers' workspaces: the next re-plan is the first of
+        a flight, and the flight does not depend on the flights before it (:meth:`prepare`
+        calls this)."""
         self.last_shift_s = None
+        self.planner.forget_solver_state()
 
     def prepare(self, t_go_max_s: float) -> float:
         """Build and set up, before flight, the SOCP of every node count a re-plan over at most
@@ -298,8 +311,7 @@ class Replanner:
             t_f = max((n - 1) / opt.nodes_per_second, opt.min_time_of_flight_s)
             for objective, orders, miss_max_m in uses:
                 socp = self.planner.socp(n, objective, self.optional)
-                if socp.n_solves:
-                    continue
+                # built before or not, each flight sets its solvers up on its own release
                 for settings in orders:
                     # compiles the problem once and sets up each solver path on it
                     first = replace(settings, solvers=settings.solvers[:1])
@@ -474,7 +486,8 @@ class _ReplanRun:
     ) -> SocpSolution:  # fmt: skip
         """One probe; ``expected``: expected to land (the fast solver order), else the order
         that certifies infeasibility quickly; ``settings``, when given, instead of both."""
-        if self.probes and time.perf_counter() - self.wall0 > self.options.time_budget_s:
+        budget = self.options.time_budget_s
+        if self.probes and budget is not None and time.perf_counter() - self.wall0 > budget:
             raise _Deadline
         socp = self.owner.planner.socp(n, objective, self.owner.optional)
         if settings is None:
@@ -807,6 +820,8 @@ class PathService:
         (SOCP builds and solver setups, counted in this request's CPU) so no re-plan pays for
         them."""
         cpu0 = time.process_time()
+        if prepare_replan:  # a flight starts: its re-plans do not depend on earlier flights'
+            self.planner.forget_solver_state()
         result = self.planner.plan(problem)
         if prepare_replan and result.ok:
             try:

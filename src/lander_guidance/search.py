@@ -171,6 +171,11 @@ class GuidancePlanner:
         """The built problems (for benchmarks: their build and compile times)."""
         return list(self._cache.values())
 
+    def forget_solver_state(self) -> None:
+        """Every built problem solves next as if never solved (builds are kept)."""
+        for socp in self._cache.values():
+            socp.forget_solver_state()
+
     def socp(self, n_nodes: int, objective: Objective, optional: frozenset[str]) -> LandingSocp:
         key = (int(n_nodes), objective, frozenset(optional))
         socp = self._cache.get(key)

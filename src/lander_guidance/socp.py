@@ -550,6 +550,11 @@ class LandingSocp:
             self._x = values
         return status, t_solver, note
 
+    def forget_solver_state(self) -> None:
+        """Solve as if never solved before (:meth:`QocoDirect.forget`); the build stays."""
+        if isinstance(self._qoco, QocoDirect):
+            self._qoco.forget()
+
     def _run_qoco(self, settings: SolverSettings) -> tuple[str, float, str]:
         opts = dict(max_iters=settings.qoco_max_iters, abstol=settings.abstol,
                     reltol=settings.reltol, max_ir_iters=settings.qoco_max_ir_iters)  # fmt: skip
