@@ -132,6 +132,11 @@ class QocoDirect(ConeProgram):
                     f"{primal:.1e}): {status}"
                 )
         values = self.values(np.asarray(res.x)) if status == cp.OPTIMAL else None
+        if values is None:
+            # an attempt that did not solve leaves state in QOCO's workspace that moves the next
+            # answer in its last digits (measured 1e-8 m): set up afresh, so that a solve does
+            # not depend on what was solved before it
+            self._solver = None
         return status, t_solver, note if values is not None else "", values
 
     def residuals(self, d: ConeData, res) -> dict[str, float]:

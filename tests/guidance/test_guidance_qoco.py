@@ -66,3 +66,21 @@ def test_residuals_are_measured_on_the_problem_data(socp):
     assert program.residuals(d, stretched)["primal equality"] > 100 * NO_POINT_RESIDUAL
     bad = SimpleNamespace(x=np.full_like(np.asarray(res.x), np.nan), y=res.y, z=res.z)
     assert program.check(d, bad, 1e-6) == "not finite"
+
+
+def test_a_solve_does_not_depend_on_a_failed_one_before_it():
+    # a failed attempt leaves state in QOCO's workspace; the next solve sets QOCO up afresh, so
+    # the answer is the one a fresh workspace gives, to the last bit
+    problem = paper_problem()
+    fresh = LandingSocp(25)
+    fresh.solve(problem, 12.5, PROBE_SOLVER)
+    expected = fresh.solve(problem, LANDS_S, PROBE_SOLVER)
+    after = LandingSocp(25)
+    after.solve(problem, 12.5, PROBE_SOLVER)
+    assert after.solve(problem, TOO_SHORT_S, PROBE_SOLVER).status is SolveStatus.ERROR
+    setups = after._qoco.n_setups
+    got = after.solve(problem, LANDS_S, PROBE_SOLVER)
+    assert after._qoco.n_setups == setups + 1
+    assert got.ok and expected.ok
+    np.testing.assert_array_equal(got.pos_world_m, expected.pos_world_m)
+    assert got.fuel_kg == expected.fuel_kg
