@@ -15,6 +15,9 @@ Limits that shape how it is used (measured on the landing SOCP, see ``bench/benc
   converges in 12 to 20 iterations, so the limit is kept low (``SolverSettings.qoco_max_iters``)
   and a failed attempt is handed to the next solver of the list (ECOS), which certifies
   infeasibility.
+* An attempt that does not solve leaves state in the workspace that moves the next answer in
+  its last digits; the workspace is then set up afresh (a setup measured 0.3-0.6 ms at
+  33-73 nodes), so that an answer does not depend on the solves before it.
 * Iterative refinement of the KKT solves hits its own limit on every step here without
   changing the result; it is off by default (``SolverSettings.qoco_max_ir_iters``).
 * The objective is linear (no P), so the KKT matrix's first block is only QOCO's static

@@ -115,9 +115,10 @@ CERTIFY_SOLVER = SolverSettings(solvers=("ECOS", "CLARABEL"))
 #: QOCO alone, for a probe of the search: one for which it finds no feasible point (at the
 #: iteration limit or stopped far from feasible, ``qoco_direct.NO_FEASIBLE_POINT``) counts as
 #: not landing, instead of ECOS spending 7-12 iterations to certify it. With QOCO's static
-#: regularisation (``qoco_direct``) the landing probes of the improved GNC's flights converged
-#: in 10-23 iterations (279 measured); infeasible ones run to the limit. A landing missed at the
-#: limit costs only the time the search then moves by.
+#: regularisation (``qoco_direct``) the landing probes of the improved GNC's offline flights
+#: converged in 10-23 iterations (279 measured; the bench's fixed-time re-solves took up to 26);
+#: infeasible ones run to the limit or stop far from feasible. A landing missed at the limit
+#: costs only the time the search then moves by.
 PROBE_SOLVER = SolverSettings(solvers=("QOCO",), qoco_max_iters=25, qoco_static_reg=STATIC_REG_P)
 
 _GOLDEN = (3.0 - math.sqrt(5.0)) / 2.0
