@@ -733,8 +733,10 @@ def main(argv: list[str] | None = None) -> int:
     start = time.monotonic()
     pool = None
     # SIGTERM ends a campaign as Ctrl-C does: its workers and their graphs are stopped, the run
-    # is recorded as interrupted, and --resume finishes it (else the workers went on flying)
-    previous = signal.signal(signal.SIGTERM, _terminated)
+    # is recorded as interrupted, and --resume finishes it (else the workers went on flying).
+    # Both are set here, as run_all sets them: a SIGINT ignored by whatever started the campaign
+    # (a parent that ignores it passes that on) must still stop it.
+    previous = {s: signal.signal(s, _terminated) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         if pending:
             pool = make_pool(
@@ -746,7 +748,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             dispatch(pool, pending, on_result, retries=execution["retries"])
     except KeyboardInterrupt:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one does not cut the clean-up
+        for s in (signal.SIGINT, signal.SIGTERM):  # a second one does not cut the clean-up
+            signal.signal(s, signal.SIG_IGN)
         if pool is not None:
             pool.close(kill=True)
         _record_run(store, execution, time.monotonic() - start, interrupted=True)
@@ -763,7 +766,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"campaign: {exc}", file=sys.stderr)
         return EXIT_SETUP
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     if pool is not None:
         pool.close()
     wall = _record_run(store, execution, time.monotonic() - start, interrupted=False)
