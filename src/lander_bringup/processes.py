@@ -88,6 +88,7 @@ class ProcessGroup:
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.children: list[Child] = []
+        self._shm_before = shm.shm_entries()  # what the run's participants did not create
 
     def start(
         self,
@@ -153,11 +154,16 @@ class ProcessGroup:
         """After :meth:`stop`: remove the shared memory any child was seen holding, and ``also``
         (the starting process's own), that no live process holds; the removed names and those
         kept. A child that closed its participant cleanly left none of it, so what is found is
-        what a lost, SIGKILLed or crashed child left behind."""
+        what a lost, SIGKILLed or crashed child left behind.
+
+        The notes are samples, so the Fast DDS entries that appeared while the group lived and
+        that no live process holds now are removed too (:func:`shm.appeared_since`): a dead
+        participant's, whichever run it was in, since nothing can use them any more."""
         noted: set[str] = set(also)
         for child in self.children:
             noted |= child.shm
-        return shm.remove_unheld(shm.unit_entries(noted))
+        entries = shm.unit_entries(noted) | shm.appeared_since(self._shm_before)
+        return shm.remove_unheld(entries)
 
     def stop(self, timeout_s: float = 10.0, order: list[str] | None = None) -> None:
         """SIGINT each child (in ``order`` first, then the rest), wait, then SIGKILL stragglers."""

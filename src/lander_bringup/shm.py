@@ -11,9 +11,10 @@ the machine.
 The bringup keeps to its own: it notes which entries each of its children holds (open or mapped,
 :func:`held_names`) while they run, and after a child was killed or died it removes the entries
 of that child's units that no live process holds any more (:func:`unit_entries`,
-:func:`remove_unheld`). A segment and
-its lock form one unit; a port, its locks and its mutex another, and a port shared with a live
-participant (of this run or another) is left alone.
+:func:`remove_unheld`). Since those notes are samples, it also removes the Fast DDS entries
+that appeared while it ran and that nothing holds at its end (:func:`appeared_since`): they can
+only be a dead participant's. A segment and its lock form one unit; a port, its locks and its
+mutex another, and a port shared with a live participant (of this run or another) is left alone.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import fcntl
 import os
 import re
+import time
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -125,6 +127,27 @@ def unit_entries(names: Iterable[str], shm_dir: Path = SHM_DIR) -> set[str]:
     """The Fast DDS entries present in ``shm_dir`` whose unit is one of the units of ``names``."""
     wanted = {unit_of(n) for n in names if n.startswith(FASTDDS_PREFIXES)}
     return {n for n in shm_entries(shm_dir) if unit_of(n) in wanted}
+
+
+def appeared_since(
+    before: Iterable[str], min_age_s: float = 1.0, shm_dir: Path = SHM_DIR
+) -> set[str]:
+    """The Fast DDS entries of ``shm_dir`` not in ``before`` that were created at least
+    ``min_age_s`` ago: a participant maps and locks its files within milliseconds of creating
+    them, so an older one that no process holds belongs to a dead participant."""
+    known = set(before)
+    now = time.time()
+    found = set()
+    for name in shm_entries(shm_dir) - known:
+        if not name.startswith(FASTDDS_PREFIXES):
+            continue
+        try:
+            created = (shm_dir / name).stat().st_ctime
+        except FileNotFoundError:
+            continue
+        if now - created >= min_age_s:
+            found.add(name)
+    return found
 
 
 def remove_unheld(

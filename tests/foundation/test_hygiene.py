@@ -125,3 +125,20 @@ def test_clean_removes_only_new_entries_of_this_session_that_nothing_holds(tmp_p
 )
 def test_a_segment_or_port_and_its_locks_are_one_unit(name, unit):
     assert unit_of(name) == unit
+
+
+def test_the_entries_that_appeared_are_the_new_fast_dds_ones_old_enough(tmp_path):
+    from lander_bringup import shm
+
+    (tmp_path / "fastrtps_port7411").write_bytes(b"")  # there before
+    before = shm.shm_entries(tmp_path)
+    new = [
+        "fastrtps_0123456789abcdef",
+        "fastrtps_0123456789abcdef_el",
+        "sem.fastrtps_port7413_mutex",
+    ]
+    for name in [*new, "lttng-ust-wait-6-0", "unrelated"]:  # the user's wait file, not DDS's
+        (tmp_path / name).write_bytes(b"")
+    assert shm.appeared_since(before, min_age_s=0.0, shm_dir=tmp_path) == set(new)
+    # made just now: a live participant may not have mapped or locked them yet
+    assert shm.appeared_since(before, min_age_s=3600.0, shm_dir=tmp_path) == set()

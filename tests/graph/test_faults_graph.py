@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hygiene import ShmLedger
+from hygiene import ShmLedger, process_tree
 
 from lander_bringup import shm
 
@@ -58,6 +58,14 @@ def _left_processes(tmp_path: Path) -> list[int]:
     return found
 
 
+def _named(pid: int) -> str:
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return f"{pid} (gone)"
+    return f"{pid} " + " ".join(a.decode(errors="replace") for a in argv[:3])
+
+
 class RunShm:
     """The shared memory of one run's processes (run_all and its children), watched while it
     runs (:class:`hygiene.ShmLedger` with the run as its root)."""
@@ -67,6 +75,7 @@ class RunShm:
         self.ledger: ShmLedger | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
+        self.holders: dict[str, set[str]] = {}  # entry -> "pid command" of its holders
 
     def watch(self, pid: int) -> None:
         self.ledger = ShmLedger(int(self._env["ROS_DOMAIN_ID"]), root_pid=pid)
@@ -75,7 +84,17 @@ class RunShm:
 
     def _loop(self) -> None:
         while not self._stop.wait(0.2):
-            self.ledger.watch()
+            new = self.ledger.new()
+            if not new:
+                continue
+            held = shm.holders(shm.SHM_DIR, process_tree(self.ledger.root_pid))
+            for name in new & set(held):
+                self.ledger.seen.add(name)
+                self.holders.setdefault(name, set()).update(_named(p) for p in held[name])
+
+    def who(self, names: list[str]) -> str:
+        """The processes seen holding each of ``names`` (for a failure's message)."""
+        return "\n".join(f"  {n}: {sorted(self.holders.get(n, ()))}" for n in names)
 
     def left(self) -> list[str]:
         """The run's entries still there that no live process holds or locks."""
@@ -129,7 +148,9 @@ def _run(tmp_path: Path, env: dict, *args: str) -> tuple[subprocess.CompletedPro
     report = f"exit {done.returncode}\nstdout:\n{done.stdout}\nstderr:\n{done.stderr}"
     assert not _left_processes(tmp_path), "processes of the run left behind\n" + report
     left = watched.left()
-    assert not left, f"shared memory left: {left}\n" + report
+    assert not left, (
+        f"shared memory left: {left}, held during the run by\n{watched.who(left)}\n" + report
+    )
     assert (tmp_path / "summary.json").exists(), report
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["exit_code"] == done.returncode, report

@@ -107,6 +107,10 @@ def test_a_domain_with_a_live_participant_is_not_picked(tmp_path):
             assert reservation.domain_id != domain
     finally:
         other.terminate()
-        other.wait(timeout=20)
+        try:
+            other.wait(timeout=20)
+        except subprocess.TimeoutExpired:  # Fast DDS may hang in its teardown: not the subject
+            other.kill()
+            other.wait()
     # once it has gone, the domain is free again
     assert _wait(lambda: domain not in rosenv.domains_in_use(), 30.0)
