@@ -379,14 +379,9 @@ def improved_problem(set_name: str) -> GuidanceProblem:
     """The guidance problem the improved GNC flies for an input set (its constraints, margin,
     terminal descent and searched time of flight, the scenario's profile)."""
     from lander_control.gnc import load_gnc
-    from lander_core.profile import load_profile
-    from lander_core.scenario import load_scenario
     from lander_guidance.problem import problem_for
 
-    gnc = load_gnc("improved")
-    scenario = load_scenario(set_name)
-    profile = load_profile(scenario.profile_name(None))
-    scenario = gnc.apply(scenario, gnc.controller_config(profile.name))
+    scenario, _, _ = load_gnc("improved").flown(set_name)
     problem, _ = problem_for(scenario)
     return problem.check()
 
@@ -763,8 +758,6 @@ def section_flights(repeat: int) -> dict:
     every re-plan timed where the guidance serves it (``PathService.replan``)."""
     from lander_bringup.offline import fly
     from lander_control.gnc import load_gnc
-    from lander_core.profile import load_profile
-    from lander_core.scenario import load_scenario
     from lander_guidance.replan import PathService
 
     class Timed(PathService):
@@ -783,10 +776,7 @@ def section_flights(repeat: int) -> dict:
     gnc = load_gnc("improved")
     rows, walls_all, cpus_all = [], [], []
     for k in range(1, 7):
-        scenario = load_scenario(f"table2-{k}")
-        profile = load_profile(scenario.profile_name(None))
-        config = gnc.controller_config(profile.name)
-        scenario = gnc.apply(scenario, config)
+        scenario, profile, config = gnc.flown(f"table2-{k}")
         for _ in range(repeat):
             planner = GuidancePlanner()
             service = Timed(planner)

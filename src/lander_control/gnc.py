@@ -38,7 +38,8 @@ from typing import Any
 from lander_control.config import PARAMETER_FILE, ControllerConfig
 from lander_core import files
 from lander_core.problem import PathConstraints, TerminalDescent
-from lander_core.scenario import Scenario, TimeOfFlight
+from lander_core.profile import VehicleProfile, load_profile
+from lander_core.scenario import Scenario, TimeOfFlight, load_scenario
 from lander_core.validate import ConfigError, number, reject_unknown, text
 
 #: The GNC flown when none is named: the paper's.
@@ -123,6 +124,20 @@ class GncSelection:
         if self.sets_terminal_descent:
             out = replace(out, terminal_descent=self.terminal_descent)
         return out
+
+    def flown(
+        self,
+        scenario: str | os.PathLike[str] | Scenario,
+        overrides: Mapping[str, Any] | None = None,
+    ) -> tuple[Scenario, VehicleProfile, ControllerConfig]:
+        """What this GNC flies for a scenario (by name, path or value) on the scenario's own
+        profile: the scenario with the GNC's guidance options (:meth:`apply`), the profile and
+        the controller's parameters (``overrides`` on top)."""
+        if not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario)
+        profile = load_profile(scenario.profile_name(None))
+        config = self.controller_config(profile.name, overrides)
+        return self.apply(scenario, config), profile, config
 
 
 def available_gnc() -> list[str]:

@@ -53,6 +53,20 @@ def test_improved_reads_as_one_coherent_set():
     assert scenario.episode.max_touchdown_speed_m_s is None  # the judge is the scenario's
 
 
+def test_flown_is_the_scenario_on_its_own_profile_with_the_gncs_options():
+    improved = load_gnc("improved")
+    scenario, profile, config = improved.flown("table2-4", {"kp_position": 2.5})
+    assert profile.name == load_scenario("table2-4").profile_name(None)
+    assert config == improved.controller_config(profile.name, {"kp_position": 2.5})
+    applied = improved.apply(load_scenario("table2-4"), config)
+    assert scenario.constraints == applied.constraints != load_scenario("table2-4").constraints
+    assert scenario.terminal_descent == applied.terminal_descent is not None
+    assert scenario.time_of_flight_s == applied.time_of_flight_s
+    # a scenario value is taken as it is
+    given = load_scenario("table2-4")
+    assert improved.flown(given)[0].constraints == applied.constraints
+
+
 def test_layers_file_then_gnc_then_profile_then_explicit():
     data = {
         "name": "layered",

@@ -16,8 +16,6 @@ import numpy as np
 import pytest
 
 from lander_control.gnc import load_gnc
-from lander_core.profile import load_profile
-from lander_core.scenario import load_scenario
 from lander_core.types import GuidanceStatus
 from lander_guidance import flyable
 from lander_guidance.problem import problem_for
@@ -37,10 +35,7 @@ REFERENCE_OPTIONS = replace(
 
 
 def improved_problem(set_name: str):
-    gnc = load_gnc("improved")
-    scenario = load_scenario(set_name)
-    profile = load_profile(scenario.profile_name(None))
-    scenario = gnc.apply(scenario, gnc.controller_config(profile.name))
+    scenario, _, _ = load_gnc("improved").flown(set_name)
     problem, _ = problem_for(scenario)
     return problem.check()
 

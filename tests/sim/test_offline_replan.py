@@ -11,8 +11,6 @@ import pytest
 
 from lander_bringup.offline import fly
 from lander_control.gnc import load_gnc
-from lander_core.profile import load_profile
-from lander_core.scenario import load_scenario
 from lander_core.types import GuidanceStatus
 from lander_guidance.replan import PathService, Served
 from lander_guidance.result import GuidanceResult
@@ -21,11 +19,7 @@ SCENARIO = "table2-1"
 
 
 def improved(replan_hz: float):
-    scenario = load_scenario(SCENARIO)
-    profile = load_profile(scenario.profile_name(None))
-    gnc = load_gnc("improved")
-    config = gnc.controller_config(profile.name, {"replan_hz": replan_hz})
-    return gnc.apply(scenario, config), profile, config
+    return load_gnc("improved").flown(SCENARIO, {"replan_hz": replan_hz})
 
 
 class RefusingService(PathService):
