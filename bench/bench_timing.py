@@ -13,8 +13,10 @@ controller (``--free-clock``), as it did before the clock waited. ``--baseline D
 run a second time, just after, from the checkout in DIR (another revision of this project, with
 its own ``src`` and ``config``, on this environment's interpreter and interfaces), so the two are
 measured side by side under the same load. The runs leave the bridge out, as campaigns do.
-Start two busy processes first
-(``python3 -c 'while 1: pass' &`` twice) to see what a loaded machine does to each.
+``--busy N`` keeps N busy processes (``while True: pass``) running beside the runs, to see
+what a loaded machine does to each (two on this project's two cores), and ``--gnc`` picks the
+GNC flown. Each run also prints its landings as they are judged at touchdown: speed, tilt,
+horizontal miss and propellant used against planned (mean and worst episode).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ def run(spec: str, args, folder: Path, tree: Path = ROOT) -> dict:
         sys.executable, str(tree / "bringup" / "run_all.py"), "--scenario", args.scenario,
         "--episodes", str(args.episodes), "--summary-json", str(folder / f"{spec}.json"),
         "--record", str(folder / f"{spec.replace(':', '_')}.mcap"), "--quiet", "--no-bridge",
+        "--gnc", args.gnc,
     ]  # fmt: skip
     if mode == "free":
         argv += ["--mode", "fast", "--free-clock"]
@@ -84,8 +87,36 @@ def line(spec: str, summary: dict) -> str:
         f"  rate x{sum(rates) / max(len(rates), 1):.2f}"
         + (f"  behind {sum(late) / len(late):.2f} s" if late else "")
         + f"  CPU {summary['_cpu_s'] / len(eps):.1f} s, wall {summary['_wall_s'] / len(eps):.1f} s"
-        " per episode"
+        " per episode\n" + " " * 13 + touchdown(eps)
     )
+
+
+def touchdown(eps: list[dict]) -> str:
+    """The landings as judged at touchdown: mean and worst (largest) of each figure."""
+
+    def ratio(e: dict) -> float | None:
+        used, planned = e.get("fuel_used_kg"), e.get("fuel_planned_kg")
+        return used / planned if used is not None and planned else None
+
+    eps = [{**e, "fuel_used_over_planned": ratio(e)} for e in eps]
+
+    def figure(key: str, fmt: str) -> str:
+        values = [e[key] for e in eps if e.get(key) is not None]
+        if not values:
+            return "n/a"
+        return f"{sum(values) / len(values):{fmt}} (worst {max(values):{fmt}})"
+
+    return (
+        f"touchdown speed {figure('touchdown_speed_m_s', '.2f')} m/s, "
+        f"tilt {figure('touchdown_tilt_deg', '.1f')} deg, "
+        f"miss {figure('miss_horizontal_m', '.3f')} m, "
+        f"fuel/plan {figure('fuel_used_over_planned', '.3f')}"
+    )
+
+
+def busy(count: int) -> list[subprocess.Popen]:
+    """``count`` processes that keep a core busy until killed."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,21 +126,37 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--runs", nargs="+", default=["realtime", "fast:10", "fast:20", "free:10", "lockstep"]
     )
+    p.add_argument("--gnc", default="paper", help="the GNC flown (default: the paper's)")
+    p.add_argument("--busy", type=int, default=0, metavar="N",
+                   help="keep N busy processes running beside the runs")  # fmt: skip
     p.add_argument("--out", type=Path, default=None, help="keep the recordings here")
     p.add_argument("--baseline", type=Path, default=None,
                    help="also fly every run from this checkout, right after")  # fmt: skip
     args = p.parse_args(argv)
     if args.baseline is not None and not (args.baseline / "bringup" / "run_all.py").is_file():
         p.error(f"--baseline: {args.baseline} is not a checkout of this project")
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = args.out or Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
-        for spec in args.runs:
-            print(line(spec, run(spec, args, folder)), flush=True)
-            if args.baseline is not None:
-                (folder / "baseline").mkdir(exist_ok=True)
-                base = run(spec, args, folder / "baseline", args.baseline.resolve())
-                print(line(f"{spec} (baseline)", base), flush=True)
+    if args.busy < 0:
+        p.error(f"--busy: expected 0 or more processes, got {args.busy}")
+    print(
+        f"{args.scenario}, gnc {args.gnc}, {args.episodes} episodes a run, "
+        f"{args.busy} busy processes beside, load average {os.getloadavg()[0]:.1f} at the start",
+        flush=True,
+    )
+    loaders = busy(args.busy)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = args.out or Path(tmp)
+            folder.mkdir(parents=True, exist_ok=True)
+            for spec in args.runs:
+                print(line(spec, run(spec, args, folder)), flush=True)
+                if args.baseline is not None:
+                    (folder / "baseline").mkdir(exist_ok=True)
+                    base = run(spec, args, folder / "baseline", args.baseline.resolve())
+                    print(line(f"{spec} (baseline)", base), flush=True)
+    finally:
+        for loader in loaders:
+            loader.kill()
+            loader.wait()
     return 0
 
 
