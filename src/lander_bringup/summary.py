@@ -40,7 +40,8 @@ NOT_FLOWN_NONE = (
 )  # fmt: skip
 #: Run-level keys of the summary JSON that :func:`run_notes` adds.
 RUN_NOTE_KEYS = (
-    "episodes_requested", "faults", "lost_nodes", "stopped_early", "shm_removed", "logs",
+    "episodes_requested", "faults", "lost_nodes", "stopped_early", "shm_removed", "shm_kept",
+    "logs",
 )  # fmt: skip
 
 
@@ -238,6 +239,7 @@ def run_notes(
         "lost_nodes": [n.to_dict() for n in run.lost],
         "stopped_early": run.stopped_early or None,
         "shm_removed": sorted(run.shm_removed),
+        "shm_kept": {name: sorted(pids) for name, pids in sorted(run.shm_kept.items())},
         "logs": str(log_dir),
     }
 
