@@ -460,6 +460,9 @@ class Recording:
     paths: list[tuple[int, types.GuidancePath]] = field(default_factory=list)
     #: messages left out per topic: not decodable, or fields that cannot be used
     bad_messages: dict[str, int] = field(default_factory=dict)
+    #: episodes left out: seen only through the latched status of an episode that ended before
+    #: the recording began (a campaign's graph records each job into its own file)
+    earlier_episodes: list[int] = field(default_factory=list)
 
     @property
     def bad_message_count(self) -> int:
@@ -528,6 +531,11 @@ def read_recording(path: str | Path) -> Recording:
     numbers = [
         n for n in sorted(set(states) | set(commands) | set(applied) | set(statuses)) if n != 0
     ]  # 0: no episode running
+    # A recorder that joins a graph gets the latched status of the episode flown before it
+    # began: an episode of statuses only, below the first one with data, is not in the file.
+    flown = [n for n in numbers if n in states or n in commands or n in applied]
+    earlier = [n for n in numbers if flown and n < flown[0] and n not in flown]
+    numbers = [n for n in numbers if n not in earlier]
     series_of = {n: StateSeries.from_messages(states.get(n, [])) for n in numbers}
     releases = {}
     for number in numbers:
@@ -577,4 +585,5 @@ def read_recording(path: str | Path) -> Recording:
         raw.message_counts,
         paths,
         bad_messages={topic: n for topic, n in sorted(bad.items()) if n},
+        earlier_episodes=earlier,
     )

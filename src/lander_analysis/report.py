@@ -62,6 +62,12 @@ def analyse_file(
             )
         if bad_note:
             analysis.report.notes.append(f"recording: {bad_note}")
+        if recording.earlier_episodes:
+            left = ", ".join(str(n) for n in recording.earlier_episodes)
+            analysis.report.notes.append(
+                f"recording: left out episode {left}, which ended before the recording began "
+                "(only its latched status is in the file)"
+            )
         if figures_dir is not None:
             from lander_analysis.figures import episode_figure  # matplotlib: only when asked
 

@@ -256,10 +256,12 @@ def write_synthetic_run(
     chunk_size_bytes: int = 16 * 1024,
     extra: tuple[tuple[str, bytes, float], ...] = (),
     timing: bool = True,
+    first_episode: int = 1,
 ) -> Path:
     """Writes the two episodes into ``path`` and returns it; ``extra`` adds raw messages
     ``(topic, payload, log time s)`` as a recorder would store whatever was published; without
-    ``timing`` it has no controller timing reports, like a recording made before they existed."""
+    ``timing`` it has no controller timing reports, like a recording made before they existed;
+    ``first_episode`` numbers them from there (a graph that flew episodes before the recording)."""
     encoders = {t: encoder(t) for t in TYPES}
     with McapRecordWriter(path, WriterConfig(chunk_size_bytes=chunk_size_bytes)) as w:
         for t in topics.LANDER_TOPICS:  # offered as the real graph offers them
@@ -273,8 +275,8 @@ def write_synthetic_run(
         def put(topic: str, msg: dict, log_s: float) -> None:
             w.write(topic, encoders[topic](msg), int(round(log_s * 1e9)))
 
-        for episode, (p, outcome, reason) in EPISODES.items():
-            base = 100.0 * episode
+        for key, (p, outcome, reason) in EPISODES.items():
+            base, episode = 100.0 * key, key - 1 + first_episode
             put(topics.PATH.name, path_message(p), base - 2.0)
             for i in range(5):  # held before release
                 put(
@@ -283,7 +285,7 @@ def write_synthetic_run(
                     base - 1.0 + 0.1 * i,
                 )
             for k in range(N_FLIGHT + N_AFTER + 1):
-                t_log = base + LOG_STRETCH[episode] * k / RATE_HZ
+                t_log = base + LOG_STRETCH[key] * k / RATE_HZ
                 phase = 2 if k < N_FLIGHT else (3 if k < N_FLIGHT + N_AFTER else 4)
                 if k == 0:
                     put(topics.STATUS.name, status_message(episode, 2, 0, "", 0.0, 0.0), t_log)
@@ -300,8 +302,8 @@ def write_synthetic_run(
                 )
             put(
                 topics.STATUS.name,
-                status_message(episode, 4, outcome, reason, T_F_S + 0.5, 72.0 + episode),
-                base + LOG_STRETCH[episode] * (N_FLIGHT + N_AFTER) / RATE_HZ + 0.01,
+                status_message(episode, 4, outcome, reason, T_F_S + 0.5, 72.0 + key),
+                base + LOG_STRETCH[key] * (N_FLIGHT + N_AFTER) / RATE_HZ + 0.01,
             )
         for topic, payload, log_s in extra:
             w.write(topic, payload, int(round(log_s * 1e9)))

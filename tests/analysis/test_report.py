@@ -32,7 +32,7 @@ from synthetic_run import (
 
 from lander_analysis import mcap_record
 from lander_analysis.recording import RecordingError, read_raw, read_recording
-from lander_analysis.report import analyse_recording, main
+from lander_analysis.report import analyse_file, analyse_recording, main
 from lander_msgs_py import topics
 
 pytestmark = pytest.mark.pure
@@ -352,3 +352,24 @@ def test_a_clean_recording_reports_no_bad_messages(run_file):
     assert read_recording(run_file).bad_messages == {}
     data = json.loads(_cli("report", str(run_file), "--json").stdout)
     assert data["bad_messages"] == {}
+
+
+def test_the_latched_status_of_an_episode_before_the_recording_is_left_out(tmp_path):
+    # a campaign's graph flies job after job, each recorded into its own file: the recorder of
+    # the next job receives the latched status of the last episode of the one before
+    from synthetic_run import encoder, status_message
+
+    before = status_message(20, 4, 1, "all four feet down and at rest", 19.9, 600.0)
+    extra = ((topics.STATUS.name, encoder(topics.STATUS.name)(before), 50.0),)
+    path = write_synthetic_run(tmp_path / "next_job.mcap", extra=extra, first_episode=21)
+    recording = read_recording(path)
+    assert sorted(recording.episodes) == [21, 22]
+    assert recording.earlier_episodes == [20]
+    reports, _ = analyse_file(path)
+    assert [r.episode for r in reports] == [21, 22]
+    assert all(any("left out episode 20" in n for n in r.notes) for r in reports)
+    # an episode of statuses only after the first flown one stays (one that was not flown)
+    late = status_message(30, 4, 5, "not flown", 0.0, 0.0)
+    extra = ((topics.STATUS.name, encoder(topics.STATUS.name)(late), 500.0),)
+    path = write_synthetic_run(tmp_path / "late.mcap", extra=extra)
+    assert sorted(read_recording(path).episodes) == [1, 2, 30]
