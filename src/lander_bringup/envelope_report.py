@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -228,6 +229,11 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
         writer.writerows(rows)
 
 
+def _wrapped(title: str, width: int) -> str:
+    """A figure title in lines of at most ``width`` characters (a campaign's header is long)."""
+    return "\n".join(textwrap.wrap(title, width))
+
+
 def figures(rows: list[dict[str, Any]], target_m, out: Path, title: str) -> list[Path]:
     """The map of release points by class and the histograms; returns the files written."""
     import matplotlib
@@ -257,7 +263,7 @@ def figures(rows: list[dict[str, Any]], target_m, out: Path, title: str) -> list
     side.set_ylabel("release height z (m)")
     side.set_title("release points: divert and height")
     top.legend(loc="upper left", fontsize=8, framealpha=0.8)
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(_wrapped(title, 130), fontsize=9)
     fig.tight_layout()
     map_path = out / "envelope_map.png"
     fig.savefig(map_path, dpi=110)
@@ -282,7 +288,7 @@ def figures(rows: list[dict[str, Any]], target_m, out: Path, title: str) -> list
         ax.set_xlabel(xlabel)
         ax.set_ylabel("draws")
         ax.set_title(f"{xlabel}: {len(vals)} {who}", fontsize=9)
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(_wrapped(title, 150), fontsize=9)
     fig.tight_layout()
     hist_path = out / "envelope_histograms.png"
     fig.savefig(hist_path, dpi=110)
