@@ -132,9 +132,9 @@ def unit_entries(names: Iterable[str], shm_dir: Path = SHM_DIR) -> set[str]:
 def appeared_since(
     before: Iterable[str], min_age_s: float = 1.0, shm_dir: Path = SHM_DIR
 ) -> set[str]:
-    """The Fast DDS entries of ``shm_dir`` not in ``before`` that were created at least
-    ``min_age_s`` ago: a participant maps and locks its files within milliseconds of creating
-    them, so an older one that no process holds belongs to a dead participant."""
+    """The Fast DDS entries of ``shm_dir`` not in ``before`` whose status last changed (ctime:
+    created, or sized) at least ``min_age_s`` ago: a participant maps and locks its files within
+    milliseconds of creating them, so an older one that no process holds is a dead one's."""
     known = set(before)
     now = time.time()
     found = set()
