@@ -82,6 +82,9 @@ AUTHORS_S_PER_CANDIDATE = (2.3, 2.8)
 #: the targets of the fast re-solve (milliseconds, p95 of wall time)
 TARGET_RESOLVE_MS, TARGET_REPLAN_MS = 5.0, 20.0
 RATES = (3.0, 4.0, 5.0, 7.5, 10.0, 15.0)
+#: node caps compared at the re-plan's node rate (the first is the default's)
+RATE_CAPS = (ReplanOptions().max_nodes, 17, 33)
+DEFAULT_RATE_LABEL = f"{ReplanOptions().nodes_per_second:g}, <= {ReplanOptions().max_nodes}"
 SAMPLE_HZ = 60.0
 
 
@@ -302,9 +305,9 @@ def section_rate(repeat: int) -> dict:
         release = GuidancePlanner().plan(problem)
         path = release.path
         reference = Replanner(problem, ReplanOptions(
-            nodes_per_second=15.0, node_count_step=1, min_nodes=3, solver=REFERENCE))  # fmt: skip
-        planners = {rate: Replanner(problem, ReplanOptions(nodes_per_second=rate))
-                    for rate in RATES}  # fmt: skip
+            nodes_per_second=15.0, node_count_step=1, min_nodes=3, max_nodes=None,
+            solver=REFERENCE))  # fmt: skip
+        planners = {label: Replanner(problem, opts) for label, opts in _rate_variants().items()}
         for rp in planners.values():
             rp.prepare(path.t_f_s)
         dt = path.t_s[1]
@@ -317,7 +320,7 @@ def section_rate(repeat: int) -> dict:
                 raise RuntimeError(f"reference from t = {path.t_s[k]:.2f} s: {refs[k].reason}")
         print(f"table2-{input_set}: release t_f {path.t_f_s:.3f} s, {len(ks)} states")
         head = (
-            ("nodes/s", 7),
+            ("nodes/s", 12),
             ("N", 9),
             ("lands", 6),
             ("p50 ms", 7),
@@ -325,7 +328,7 @@ def section_rate(repeat: int) -> dict:
         )
         head += ("fuel kg", 8), ("fuel %", 7), ("dev m", 6), ("floor m", 8), ("thrust", 7)
         print("  " + " ".join(f"{label:>{width}s}" for label, width in head))
-        for rate, rp in planners.items():
+        for label, rp in planners.items():
             walls, dfuel, dfuel_rel, dev, floor, thrust, counts = [], [], [], [], [], [], []
             landed = 0
             for rep in range(repeat * 2):
@@ -348,17 +351,27 @@ def section_rate(repeat: int) -> dict:
                     floor.append(np.min(a.pos_world_m[:, 2]) - problem.target_pos_m[2])
                     thrust.append(_thrust_excess(a, PAPER_VEHICLE))
             worst = int(np.argmax(np.abs(dfuel)))
-            print(f"  {rate:7.1f} {min(counts):>4d}-{max(counts):<4d} {landed:>3d}/{len(ks):<2d} "
+            print(f"  {label:>12s} {min(counts):>4d}-{max(counts):<4d} {landed:>3d}/{len(ks):<2d} "
                   f"{ms(pct(walls, 50)):>7s} {ms(pct(walls, 95)):>7s} {dfuel[worst]:+8.3f} "
                   f"{100 * dfuel_rel[worst]:+7.3f} {max(dev):6.3f} {min(floor):+8.3f} "
                   f"{max(thrust):7.4f}")  # fmt: skip
-            out.setdefault(rate, []).append(pct(walls, 95))
+            out.setdefault(label, []).append(pct(walls, 95))
         print()
-    default = ReplanOptions().nodes_per_second
-    worst95 = max(out[default])
-    print(f"fixed-time re-solve p95 at the re-plan's {default:g} nodes/s: {ms(worst95)} ms; target "
-          f"{TARGET_RESOLVE_MS:g} ms: {verdict(worst95, TARGET_RESOLVE_MS)}\n")  # fmt: skip
-    return {"rate_p95_s": {rate: max(v) for rate, v in out.items()}}
+    worst95 = max(out[DEFAULT_RATE_LABEL])
+    print(f"fixed-time re-solve p95 at the re-plan's node rate ({DEFAULT_RATE_LABEL}): "
+          f"{ms(worst95)} ms; target {TARGET_RESOLVE_MS:g} ms: "
+          f"{verdict(worst95, TARGET_RESOLVE_MS)}\n")  # fmt: skip
+    return {"rate_p95_s": {label: max(v) for label, v in out.items()}}
+
+
+def _rate_variants() -> dict[str, ReplanOptions]:
+    """The node rates compared, each without a node cap, then the re-plan's default (its rate
+    with its cap) and the rate with other caps."""
+    default = ReplanOptions()
+    out = {f"{rate:g}": replace(default, nodes_per_second=rate, max_nodes=None) for rate in RATES}
+    for cap in RATE_CAPS:
+        out[f"{default.nodes_per_second:g}, <= {cap}"] = replace(default, max_nodes=cap)
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -447,6 +460,8 @@ def _replan_variants(opts: ReplanOptions) -> dict[str, ReplanOptions]:
         "shorter times always": replace(opts, shorter_times=ShorterTimes.ALWAYS),
         "extension from 0.05 s": replace(opts, search_extend_step_s=0.05),
         "4 nodes/s": replace(opts, nodes_per_second=4.0),
+        "no node cap": replace(opts, max_nodes=None),
+        "at most 17 nodes": replace(opts, max_nodes=17),
         **{key: opts for key in THRUST_ROOM},
     }
 

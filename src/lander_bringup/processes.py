@@ -158,12 +158,14 @@ class ProcessGroup:
 
         The notes are samples, so the Fast DDS entries that appeared while the group lived and
         that no live process holds now are removed too (:func:`shm.appeared_since`): a dead
-        participant's, whichever run it was in, since nothing can use them any more."""
+        participant's, whichever run it was in, since nothing can use them any more. The
+        starting process's own mappings do not count: its ROS context is shut down by then, and
+        a peer's segment it still maps (until its last handle is collected) serves no one."""
         noted: set[str] = set(also)
         for child in self.children:
             noted |= child.shm
         entries = shm.unit_entries(noted) | shm.appeared_since(self._shm_before)
-        return shm.remove_unheld(entries)
+        return shm.remove_unheld(entries, ignore_pids=[os.getpid()])
 
     def stop(self, timeout_s: float = 10.0, order: list[str] | None = None) -> None:
         """SIGINT each child (in ``order`` first, then the rest), wait, then SIGKILL stragglers."""

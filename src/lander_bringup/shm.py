@@ -151,9 +151,13 @@ def appeared_since(
 
 
 def remove_unheld(
-    entries: Iterable[str], shm_dir: Path = SHM_DIR
+    entries: Iterable[str], shm_dir: Path = SHM_DIR, ignore_pids: Iterable[int] = ()
 ) -> tuple[list[str], dict[str, set[int]]]:
     """Remove those of ``entries`` whose unit no live process holds (open, mapped or locked).
+
+    A process of ``ignore_pids`` that maps a file does not count as holding it: the caller, whose
+    ROS context is shut down, may keep a dead peer's segment mapped until its last rcl handle is
+    collected. Its own participant's lock still counts (a flock conflicts across descriptions).
 
     Returns the names removed and, for the entries kept because a live process still holds a
     file of their unit, those processes (empty when only its lock says so).
@@ -163,8 +167,9 @@ def remove_unheld(
         units.setdefault(unit_of(name), []).append(name)
     if not units:
         return [], {}
+    ignored = set(ignore_pids)
     busy: dict[str, set[int]] = {}
-    for name, holding in holders(shm_dir).items():
+    for name, holding in holders(shm_dir, [p for p in pids() if p not in ignored]).items():
         busy.setdefault(unit_of(name), set()).update(holding)
     removed, kept = [], {}
     for unit, files in units.items():

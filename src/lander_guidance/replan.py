@@ -38,6 +38,13 @@ Node rate (fewer nodes towards the end)
     most 0.06 kg of propellant (0.016 %) and moves the path by at most 0.22 m; at 4 nodes/s
     three of 54 states on the release plan no longer land in the time left (the plan rides the
     upper thrust bound, and the coarser grid moves the shortest landing time past it).
+    The node count is also capped (``max_nodes``, 25): with more than 4.8 s to go the grid is
+    coarser (1.7 nodes/s at 14 s), which the next re-plan, half a second later, refines. The
+    solver's time grows with the node count, and at 25 nodes a fixed-time re-solve takes
+    about 15 QOCO iterations of 0.14 ms; in the offline flights of the six input sets the cap
+    changed the propellant by -2.1 to +1.6 kg and the touchdowns not at all (README, "Fast
+    re-solve"). A state that lands in the time left at 5 nodes/s may then need one or two
+    extension steps more.
     ``lander_guidance.sampling`` gives a path at any node rate, exactly for the planned thrust.
 
 Search (``SearchRule.EDGE``, the default)
@@ -173,6 +180,10 @@ class ReplanOptions:
     nodes_per_second: float = 5.0
     node_count_step: int = 8  # node counts are 1 + a multiple of this
     min_nodes: int = 9
+    #: the node count never exceeds this (None: no cap): a time to go longer than
+    #: ``(max_nodes - 1) / nodes_per_second`` (4.8 s) is solved at the lower node rate
+    #: ``(max_nodes - 1) / t_go``
+    max_nodes: int | None = 25
     search_rule: SearchRule = SearchRule.EDGE
     shorter_times: ShorterTimes = ShorterTimes.WHERE_SLACK
     #: EDGE: the first shorter time is this much shorter (after a search that lengthened the
@@ -221,6 +232,14 @@ class ReplanOptions:
             value = getattr(self, key)
             if not isinstance(value, int) or isinstance(value, bool) or value < low:
                 errors.append(f"replan_options.{key}: must be an integer >= {low}, got {value!r}")
+        cap = self.max_nodes
+        if cap is not None and (
+            not isinstance(cap, int) or isinstance(cap, bool) or cap < max(self.min_nodes, 3)
+        ):
+            errors.append(
+                f"replan_options.max_nodes: must be None or an integer >= min_nodes "
+                f"({self.min_nodes}), got {cap!r}"
+            )
         for key, kind in (("search_rule", SearchRule), ("shorter_times", ShorterTimes)):
             if not isinstance(getattr(self, key), kind):
                 errors.append(
@@ -236,10 +255,12 @@ class ReplanOptions:
         return errors
 
     def node_count(self, t_go_s: float) -> int:
-        """Node count of a re-plan over ``t_go_s``: at least ``nodes_per_second``, rounded up."""
+        """Node count of a re-plan over ``t_go_s``: at least ``nodes_per_second``, rounded up,
+        at least ``min_nodes`` and at most ``max_nodes``."""
         needed = max(int(math.ceil(self.nodes_per_second * t_go_s - 1e-9)), 1)
         step = self.node_count_step
-        return max(self.min_nodes, int(math.ceil(needed / step)) * step + 1)
+        count = max(self.min_nodes, int(math.ceil(needed / step)) * step + 1)
+        return count if self.max_nodes is None else min(count, self.max_nodes)
 
 
 def repeatable(options: ReplanOptions | None = None) -> ReplanOptions:

@@ -142,3 +142,26 @@ def test_the_entries_that_appeared_are_the_new_fast_dds_ones_old_enough(tmp_path
     assert shm.appeared_since(before, min_age_s=0.0, shm_dir=tmp_path) == set(new)
     # made just now: a live participant may not have mapped or locked them yet
     assert shm.appeared_since(before, min_age_s=3600.0, shm_dir=tmp_path) == set()
+
+
+def test_the_caller_mapping_a_dead_peers_segment_does_not_keep_it_but_its_own_lock_does(tmp_path):
+    import mmap
+
+    from lander_bringup import shm
+
+    dead, mine = "fastrtps_00000000000000aa", "fastrtps_00000000000000bb"
+    for name in (dead, dead + "_el", mine, mine + "_el"):
+        (tmp_path / name).write_bytes(b"\0" * mmap.PAGESIZE)
+    with open(tmp_path / dead, "r+b") as seg, open(tmp_path / (mine + "_el"), "rb") as lock:
+        mapped = mmap.mmap(seg.fileno(), mmap.PAGESIZE)  # as a peer's segment stays mapped
+        fcntl.flock(lock, fcntl.LOCK_EX)  # this process's own participant, alive
+        try:
+            units = [dead, dead + "_el", mine, mine + "_el"]
+            removed, kept = shm.remove_unheld(units, tmp_path)
+            assert removed == [] and kept[dead] == {os.getpid()}
+            removed, kept = shm.remove_unheld(units, tmp_path, ignore_pids=[os.getpid()])
+        finally:
+            mapped.close()
+    assert sorted(removed) == [dead, dead + "_el"]
+    assert kept == {mine: set(), mine + "_el": set()}  # kept by its lock alone
+    assert sorted(os.listdir(tmp_path)) == [mine, mine + "_el"]

@@ -43,7 +43,11 @@ pytestmark = pytest.mark.pure
 
 #: the wall-clock budget of a re-plan is a safety net, not behaviour under test: far out of
 #: reach here, so that a loaded machine cannot change a result (one test sets it on purpose)
-DEFAULT = ReplanOptions(time_budget_s=60.0)
+#: the re-plan's grid, 5 nodes/s, without its node cap: how the paper's problem agrees with its
+#: release plan is a property of the grid (the cap, a coarser grid for a long time to go, is
+#: tested on its own below)
+DEFAULT = ReplanOptions(time_budget_s=60.0, max_nodes=None)
+CAPPED = replace(DEFAULT, max_nodes=ReplanOptions().max_nodes)
 SAME_GRID = replace(DEFAULT, nodes_per_second=15.0, node_count_step=1, min_nodes=3)
 R0S = [(40.0, 40.0, 60.0), (40.0, 80.0, 100.0)]
 RESERVE_KG = PAPER_VEHICLE.dry_mass_kg + 0.3 * PAPER_VEHICLE.propellant_kg
@@ -216,12 +220,19 @@ def test_the_golden_section_rule_searches_a_window_around_the_time_left(releases
 
 
 def test_node_counts_by_hand():
-    opts = ReplanOptions(nodes_per_second=5.0, node_count_step=8, min_nodes=9)
+    opts = ReplanOptions(nodes_per_second=5.0, node_count_step=8, min_nodes=9, max_nodes=None)
     # 12.85 s at 5 nodes/s: 64.25 intervals -> 65 -> the next multiple of 8 is 72 -> 73 nodes
     assert opts.node_count(12.85) == 73
     assert opts.node_count(12.8) == 65  # exactly 64 intervals
     assert opts.node_count(0.3) == 9  # never below min_nodes
     assert opts.node_count(1e-3) == 9
+    capped = replace(opts, max_nodes=25)
+    assert capped.node_count(12.85) == 25  # 1.87 nodes/s
+    assert capped.node_count(4.8) == 25  # 24 intervals at 5 nodes/s: the cap's edge
+    assert capped.node_count(4.81) == 25  # 33 at 5 nodes/s, capped
+    assert capped.node_count(3.1) == 17
+    assert capped.node_count(0.3) == 9
+    assert ReplanOptions().max_nodes == 25  # the default re-plans at most at 25 nodes
 
 
 def test_a_short_time_left_uses_the_minimum_node_count(releases, replanners):
@@ -367,6 +378,8 @@ def test_a_previous_result_without_a_path_is_bad_input(replanners):
     [
         (ReplanOptions(nodes_per_second=0.0), "replan_options.nodes_per_second"),
         (ReplanOptions(min_nodes=2), "replan_options.min_nodes"),
+        (ReplanOptions(max_nodes=8), "replan_options.max_nodes"),
+        (ReplanOptions(max_nodes=30.0), "replan_options.max_nodes"),
         (ReplanOptions(search_probes=0), "replan_options.search_probes"),
         (ReplanOptions(floor_tolerance_m=-1.0), "replan_options.floor_tolerance_m"),
         (ReplanOptions(certify_solver=SolverSettings(solvers=())),
