@@ -90,7 +90,8 @@ def test_fixed_time_resolves_at_the_flights_node_counts_match_the_reference(flig
     # of the release plan (15 nodes/s, riding the upper thrust bound) may need a little more on
     # the re-plan's coarser grid
     state, t_gate, thrust = _at(release, 0.5, descent_s)
-    assert landed >= 1 and fast.resolve(state, t_gate + fast.options.search_extend_step_s, thrust).ok
+    step = fast.options.search_extend_step_s
+    assert landed >= 1 and fast.resolve(state, t_gate + step, thrust).ok
 
 
 @pytest.mark.parametrize("name", SETS)
