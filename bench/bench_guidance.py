@@ -16,7 +16,8 @@ resolve
     figures to compare.
 rate
     The re-plan's node rate: fixed-time re-solves from states on the release plan (t_now = 0,
-    2, ... s) at several node rates with the fast path, against the reference at 15 nodes/s:
+    2, ... s) at several node rates with the fast path (each uncapped, then the default rate
+    with node caps, the default's first), against the reference at 15 nodes/s:
     wall time, propellant to go, path deviation (both paths evaluated every 1/60 s), the
     lowest point of the path between nodes and the thrust bounds between nodes.
 replan
@@ -31,7 +32,8 @@ replan
 flights
     The improved GNC's offline flights of the six input sets (lockstep, re-planning at 2 Hz),
     each re-plan timed where the guidance serves it: solves, wall and CPU time per re-plan,
-    and the flight's propellant, touchdown speed and miss, in markdown too.
+    and the flight's propellant, touchdown speed and miss, in markdown too; each set flown
+    with the default re-plan options and without their node cap, side by side.
 
 Input sets 3-6 have the guidance inputs of sets 1-2 (wind does not enter the guidance), so the
 resolve, rate and replan sections run sets 1 and 2 (resolve and rate: the paper's problem). One
@@ -787,61 +789,71 @@ def section_flights(repeat: int) -> dict:
 
     print("== flights: the improved GNC's offline flights (lockstep, re-plans at 2 Hz), each")
     print("   re-plan timed where the guidance serves it; kept: the time left landed (one")
-    print("   solve); CPU: process time of the request, as the summary's replan_cpu_*\n")
+    print("   solve); CPU: process time of the request, as the summary's replan_cpu_*; each set")
+    print("   flown with the default options and without the node cap, one after the other\n")
     gnc = load_gnc("improved")
-    rows, walls_all, cpus_all = [], [], []
+    variants = {"default": ReplanOptions(), "no node cap": replace(ReplanOptions(), max_nodes=None)}
+    rows = []
+    walls_all = {key: [] for key in variants}
+    cpus_all = {key: [] for key in variants}
     for k in range(1, 7):
         scenario, profile, config = gnc.flown(f"table2-{k}")
         for _ in range(repeat):
-            planner = GuidancePlanner()
-            service = Timed(planner)
-            flown = fly(scenario, profile, control=config, planner=planner, service=service)
-            summary = flown.summary()
-            walls = [s.result.solve_time_s for s in service.served]
-            cpus = [s.cpu_time_s for s in service.served]
-            solves = [len(s.result.probes) for s in service.served]
-            kept = sum(
-                bool(s.result.probes)
-                and SolveStatus(s.result.probes[0].status) is SolveStatus.OPTIMAL
-                for s in service.served
-            )
-            walls_all += walls
-            cpus_all += cpus
-            row = {
-                "set": scenario.name, "outcome": summary.get("outcome", "?"),
-                "replans": len(walls), "kept": kept, "solves": float(np.mean(solves)),
-                "p50": 1e3 * pct(walls, 50), "p95": 1e3 * pct(walls, 95),
-                "max": 1e3 * max(walls), "cpu50": 1e3 * pct(cpus, 50),
-                "cpu95": 1e3 * pct(cpus, 95), "fuel": summary["fuel_used_kg"],
-                "speed": summary["touchdown_speed_m_s"], "miss": summary["miss_horizontal_m"],
-            }  # fmt: skip
-            rows.append(row)
-            print(f"{row['set']}: {row['outcome']}, {row['replans']} re-plans, kept "
-                  f"{row['kept']}, {row['solves']:.2f} solves; wall p50 {row['p50']:.1f} p95 "
-                  f"{row['p95']:.1f} max {row['max']:.1f} ms; CPU p50 {row['cpu50']:.1f} p95 "
-                  f"{row['cpu95']:.1f} ms; propellant {row['fuel']:.1f} kg, touchdown "
-                  f"{row['speed']:.3f} m/s, miss {row['miss']:.3f} m")  # fmt: skip
+            for key, options in variants.items():
+                planner = GuidancePlanner()
+                service = Timed(planner, options)
+                flown = fly(scenario, profile, control=config, planner=planner, service=service)
+                summary = flown.summary()
+                walls = [s.result.solve_time_s for s in service.served]
+                cpus = [s.cpu_time_s for s in service.served]
+                solves = [len(s.result.probes) for s in service.served]
+                kept = sum(
+                    bool(s.result.probes)
+                    and SolveStatus(s.result.probes[0].status) is SolveStatus.OPTIMAL
+                    for s in service.served
+                )
+                walls_all[key] += walls
+                cpus_all[key] += cpus
+                row = {
+                    "set": scenario.name, "variant": key, "outcome": summary.get("outcome", "?"),
+                    "replans": len(walls), "kept": kept, "solves": float(np.mean(solves)),
+                    "p50": 1e3 * pct(walls, 50), "p95": 1e3 * pct(walls, 95),
+                    "max": 1e3 * max(walls), "cpu50": 1e3 * pct(cpus, 50),
+                    "cpu95": 1e3 * pct(cpus, 95), "fuel": summary["fuel_used_kg"],
+                    "speed": summary["touchdown_speed_m_s"],
+                    "miss": summary["miss_horizontal_m"],
+                }  # fmt: skip
+                rows.append(row)
+                print(f"{row['set']}, {key}: {row['outcome']}, {row['replans']} re-plans, kept "
+                      f"{row['kept']}, {row['solves']:.2f} solves; wall p50 {row['p50']:.1f} "
+                      f"p95 {row['p95']:.1f} max {row['max']:.1f} ms; CPU p50 "
+                      f"{row['cpu50']:.1f} p95 {row['cpu95']:.1f} ms; propellant "
+                      f"{row['fuel']:.1f} kg, touchdown {row['speed']:.3f} m/s, miss "
+                      f"{row['miss']:.3f} m")  # fmt: skip
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print()
+    for key in variants:
+        w, c = walls_all[key], cpus_all[key]
+        print(f"{key}: all {len(w)} re-plans: wall p50 {ms(pct(w, 50))} p95 {ms(pct(w, 95))} "
+              f"ms, CPU p50 {ms(pct(c, 50))} p95 {ms(pct(c, 95))} ms; target (wall p95) "
+              f"{TARGET_REPLAN_MS:g} ms: {verdict(pct(w, 95), TARGET_REPLAN_MS)}")  # fmt: skip
+    ratio = pct(walls_all["default"], 95) / pct(walls_all["no node cap"], 95)
+    print(f"wall p95, default / no node cap: {ratio:.2f}x; load average now {load:.2f}\n")
     print(
-        f"\nall {len(walls_all)} re-plans: wall p50 {ms(pct(walls_all, 50))} p95 "
-        f"{ms(pct(walls_all, 95))} ms, CPU p50 {ms(pct(cpus_all, 50))} p95 "
-        f"{ms(pct(cpus_all, 95))} ms; target (wall p95) {TARGET_REPLAN_MS:g} ms: "
-        f"{verdict(pct(walls_all, 95), TARGET_REPLAN_MS)}; load average now {load:.2f}\n"
+        "| input set | re-plan options | re-plans | time left kept | solves per re-plan | wall "
+        "p50 / p95 / max ms | CPU p50 / p95 ms | propellant used | touchdown speed | miss "
+        "(horizontal) |"
     )
-    print(
-        "| input set | re-plans | time left kept | solves per re-plan | wall p50 / p95 / max "
-        "ms | CPU p50 / p95 ms | propellant used | touchdown speed | miss (horizontal) |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['set']} | {r['replans']} | {r['kept']} | {r['solves']:.2f} | "
-            f"{r['p50']:.1f} / {r['p95']:.1f} / {r['max']:.1f} | {r['cpu50']:.1f} / "
-            f"{r['cpu95']:.1f} | {r['fuel']:.1f} kg | {r['speed']:.3f} m/s | "
-            f"{r['miss']:.3f} m |"
+            f"| {r['set']} | {r['variant']} | {r['replans']} | {r['kept']} | "
+            f"{r['solves']:.2f} | {r['p50']:.1f} / {r['p95']:.1f} / {r['max']:.1f} | "
+            f"{r['cpu50']:.1f} / {r['cpu95']:.1f} | {r['fuel']:.1f} kg | "
+            f"{r['speed']:.3f} m/s | {r['miss']:.3f} m |"
         )
     print()
-    return {"flights_p95_s": pct(walls_all, 95)}
+    return {"flights_p95_s": pct(walls_all["default"], 95)}
 
 
 # --------------------------------------------------------------------------------------------
