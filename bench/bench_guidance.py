@@ -761,8 +761,7 @@ def section_flight_resolve(chains, repeat: int) -> float:
                 walls["Replanner.resolve, reference"].append(b.solve_time_s)
                 n = fast.options.node_count(t_gate)
                 counts.append(n)
-                run_problem, _ = fast._problem_at(state, t_gate)
-                run_problem = replace(run_problem, initial_thrust_accel_m_s2=thrust)
+                run_problem, _ = fast._problem_at(state, t_gate, thrust)
                 socp = planner.socp(n, Objective.MIN_FUEL, fast.optional)
                 socp.set_parameters(run_problem, t_gate)
                 if n not in keeps:

@@ -386,12 +386,7 @@ class Replanner:
         wall0 = time.perf_counter()
         run = None
         try:
-            problem, note = self._problem_at(state, t_go_s)
-            if thrust_accel_m_s2 is not None and isinstance(problem, GuidanceProblem):
-                problem = replace(problem, initial_thrust_accel_m_s2=thrust_accel_m_s2)
-                errors = problem.validate()
-                if errors:
-                    problem = _invalid("; ".join(errors), wall0)
+            problem, note = self._problem_at(state, t_go_s, thrust_accel_m_s2)
             if isinstance(problem, GuidanceResult):
                 result = problem
             else:
@@ -417,10 +412,11 @@ class Replanner:
         return result
 
     def _problem_at(
-        self, state: StateLike, t_go_s: float
+        self, state: StateLike, t_go_s: float, thrust_accel_m_s2=None
     ) -> tuple[GuidanceProblem | GuidanceResult, str]:
-        """The re-plan problem from ``state`` (or a result saying why there is none), and a
-        note of any adjustment made to the state."""
+        """The re-plan problem from ``state`` with the thrust flown now (``None``: the release
+        problem's), or a result saying why there is none; and a note of any adjustment made to
+        the state."""
         wall0 = time.perf_counter()
         if not _is_number(t_go_s) or not math.isfinite(t_go_s) or t_go_s <= 0.0:
             return _invalid(f"t_go_s: must be a finite number > 0, got {t_go_s!r}", wall0), ""
@@ -477,6 +473,8 @@ class Replanner:
             discretisation=Discretisation(nodes_per_second=self.options.nodes_per_second),
             time_of_flight_s=None,
         )
+        if thrust_accel_m_s2 is not None:
+            problem = replace(problem, initial_thrust_accel_m_s2=thrust_accel_m_s2)
         errors = problem.validate()
         if errors:
             return _invalid("; ".join(errors), wall0), ""
