@@ -734,6 +734,7 @@ def section_flight_resolve(chains, repeat: int) -> float:
     print("   (every solver agreeing), p50 / p95; iterations p50 / max; objective vs ECOS\n")
     solvers = _resolve_solvers()
     worst = 0.0
+    pooled: dict[str, list[float]] = {}  # every state that lands, all cells together
     rows: dict[str, list[dict]] = {}
     for (set_name, level), (problem, requests) in chains.items():
         gate = flyable.socp_problem(replace(problem, time_of_flight_s=None))
@@ -798,8 +799,15 @@ def section_flight_resolve(chains, repeat: int) -> float:
                 cell.update(it50=float(np.median(good)), itmax=float(max(good)),
                             solved=100.0 * len(good) / len(w), drift=drift[key])  # fmt: skip
             rows.setdefault(key, []).append(cell)
+            pooled.setdefault(key, []).extend(w)
         worst = max(worst, pct(walls["Replanner.resolve, default"], 95))
         print()
+    for key in ("Replanner.resolve, default", *[k for k in pooled if k.endswith("(default)")]):
+        w = pooled[key]
+        if w:
+            print(f"{key}, all {len(w)} states that land together: p50 {ms(pct(w, 50))} p95 "
+                  f"{ms(pct(w, 95))} ms")  # fmt: skip
+    print()
     return worst, rows
 
 
