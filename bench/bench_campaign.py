@@ -6,7 +6,9 @@ cluster this script starts on loopback (two CPUs, token authentication); one and
 Prints, per combination: the wall time of the whole dispatch (worker start-up included), the
 episodes per minute over it, the median worker time of one episode once its worker is up (the
 first job of each worker, which pays the imports or the graph's start, left out), and the time
-to the first result. Read the ratios: the machine's load is printed before and after.
+to the first result. Read the ratios: the machine's load is printed before and after. A warm-up
+dispatch runs first and is not reported (``--warmup-episodes``: offline, one local worker), so
+that the first combination does not pay for what the first run after a while reads from disk.
 
     python bench/bench_campaign.py [--offline-episodes 8] [--graph-episodes 4]
 """
@@ -82,6 +84,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--engines", default="offline,lockstep graph,fast graph x10")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--envelope", default="envelope")
+    p.add_argument(
+        "--warmup-episodes", type=int, default=4,
+        help="offline episodes on one local worker before measuring (0: none)",
+    )  # fmt: skip
     args = p.parse_args(argv)
     workers = [int(w) for w in args.workers.split(",")]
     backends = args.backends.split(",")
@@ -97,6 +103,12 @@ def main(argv: list[str] | None = None) -> int:
                 cluster = LocalRayCluster(num_cpus=max(workers))
                 ray_env = ("RAY_AUTH_MODE", "RAY_AUTH_TOKEN", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER")
                 os.environ.update({k: cluster.env[k] for k in ray_env})
+            if args.warmup_episodes > 0:
+                warm = options("offline", "lockstep", args.warmup_episodes, args.seed,
+                               args.envelope)  # fmt: skip
+                measure("local", 1, warm, None, Path(tmp) / "warm-up")
+                print(f"  warm-up: {args.warmup_episodes} offline episodes on one local worker "
+                      "(not measured)", flush=True)  # fmt: skip
             for label, engine, mode in chosen:
                 n = args.offline_episodes if engine == "offline" else args.graph_episodes
                 opts = options(engine, mode, n, args.seed, args.envelope)
