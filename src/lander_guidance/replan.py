@@ -233,8 +233,9 @@ class ReplanOptions:
             if not isinstance(value, int) or isinstance(value, bool) or value < low:
                 errors.append(f"replan_options.{key}: must be an integer >= {low}, got {value!r}")
         cap = self.max_nodes
+        low = self.min_nodes if isinstance(self.min_nodes, int) else 3  # (a bad one: named above)
         if cap is not None and (
-            not isinstance(cap, int) or isinstance(cap, bool) or cap < max(self.min_nodes, 3)
+            not isinstance(cap, int) or isinstance(cap, bool) or cap < max(low, 3)
         ):
             errors.append(
                 f"replan_options.max_nodes: must be None or an integer >= min_nodes "

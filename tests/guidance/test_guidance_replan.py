@@ -380,6 +380,7 @@ def test_a_previous_result_without_a_path_is_bad_input(replanners):
         (ReplanOptions(min_nodes=2), "replan_options.min_nodes"),
         (ReplanOptions(max_nodes=8), "replan_options.max_nodes"),
         (ReplanOptions(max_nodes=30.0), "replan_options.max_nodes"),
+        (ReplanOptions(min_nodes="9"), "replan_options.min_nodes"),
         (ReplanOptions(search_probes=0), "replan_options.search_probes"),
         (ReplanOptions(floor_tolerance_m=-1.0), "replan_options.floor_tolerance_m"),
         (ReplanOptions(certify_solver=SolverSettings(solvers=())),
