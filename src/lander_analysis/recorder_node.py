@@ -24,10 +24,10 @@ recorder with ``stdout=PIPE`` and reads lines until that one appears (with a tim
 releases the vehicle; nothing needs a fixed sleep.
 
 Stopping: SIGINT or SIGTERM. Either ends the spin of the shared node main
-(:func:`lander_msgs_py.node_main.run_node`); destroying the node then finishes the file (last
-chunk, summary) and prints ``recorder: closed <path> (<n> messages)``. A SIGKILL leaves a file
-without summary whose complete chunks are still readable with a streaming reader (see
-``recording.py``).
+(:func:`lander_msgs_py.node_main.run_node`); destroying the node then writes every message still
+queued in its subscriptions, finishes the file (last chunk, summary) and prints
+``recorder: closed <path> (<n> messages)``. A SIGKILL leaves a file without summary whose
+complete chunks are still readable with a streaming reader (see ``recording.py``).
 """
 
 from __future__ import annotations
@@ -196,8 +196,14 @@ class RecorderNode(Node):
         self.writer.flush_if_older(time.time_ns())
 
     def close_recording(self) -> None:
-        """Finishes the file (idempotent)."""
+        """Writes what every subscription still has queued, then finishes the file (idempotent).
+
+        A stop by signal ends the spin between two waits, often with messages received but not
+        yet taken (an episode's last state and status among them); they are taken here. Taking
+        works after the signal has shut the context down."""
         if hasattr(self, "writer") and not self.writer.closed:
+            for topic in list(getattr(self, "_recorded", ())):
+                self._drain(topic)
             self.writer.close()
             print(
                 f"recorder: closed {self.writer.path} ({self.writer.message_count} messages)",

@@ -29,7 +29,10 @@ episode arrives; a reset the node cannot carry out (a scenario file that is miss
 too large, not text, or a token that is not the run's) answers ``success = false`` with the
 reason and changes nothing. A reset into a new episode while one runs ends that one ABORTED; a
 reset request with an ``abort_reason`` ends the current episode with that reason and starts none
-(the bringup's way to end an episode whose controller stopped, or an interrupted run).
+(the bringup's way to end an episode whose controller stopped, or an interrupted run). At an
+episode's end the node waits (at most :data:`FINAL_ACK_S` per topic) until every subscriber has
+acknowledged the last state and applied thrust, publishes the final status and waits for that
+too, so a bringup that stops the simulator once it has the status loses nothing of the record.
 
 Release: the first command carries the status of the guidance's plan. A plan the scenario does
 not fly (:func:`lander_sim.outcome.release_refusal`: a failed plan, or a min-landing-error plan
@@ -52,6 +55,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from lander_msgs.msg import ControlTiming, EpisodeStatus, ThrustCommand
 from lander_msgs.srv import ResetEpisode
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
@@ -89,6 +93,12 @@ MOVES_PER_CALLBACK = 4
 RUNNING = (FlightPhase.WAITING, FlightPhase.FLYING, FlightPhase.TOUCHDOWN)
 #: Phases in which the vehicle is released.
 IN_FLIGHT = (FlightPhase.FLYING, FlightPhase.TOUCHDOWN)
+#: At an episode's end, how long the simulator waits for every matched subscriber to acknowledge
+#: the last message of each of its streams and then the final status (s, wall, per topic): a
+#: bringup stops the simulator as soon as it has the status, and the recorder must have the
+#: episode's last state by then. A subscriber that stopped without leaving the graph (a killed
+#: node) uses all of it, once per topic.
+FINAL_ACK_S = 0.5
 
 
 def guidance_of(msg: ThrustCommand) -> tuple[GuidanceStatus | None, str]:
@@ -563,12 +573,27 @@ class SimNode(Node):
         msg.faults = self.faults.spec
         msg.dropped_commands, msg.frozen_states = self._dropped, self._frozen
         msg.header.stamp = self._stamp()
+        ended = self.phase is FlightPhase.ENDED
+        if ended:  # the episode's last state and thrust reach every reader before its verdict
+            self._wait_acked(topics.STATE, self._state_pub)
+            self._wait_acked(topics.APPLIED, self._applied_pub)
         self._status_pub.publish(msg)
-        if self.phase is FlightPhase.ENDED:
+        if ended:
+            self._wait_acked(topics.STATUS, self._status_pub)
             self.get_logger().info(
                 f"episode {self.episode}: {r.outcome.name.lower()} ({r.reason}); touchdown "
                 f"{r.touchdown_speed_m_s:.3f} m/s, miss {r.miss_3d_m:.3f} m, propellant "
                 f"{r.propellant_used_kg:.1f} kg"
+            )
+
+    def _wait_acked(self, topic: topics.Topic, publisher) -> None:
+        """Wait (at most :data:`FINAL_ACK_S`) until every matched reader has acknowledged what
+        ``publisher`` sent; say so when one has not."""
+        if not publisher.wait_for_all_acked(Duration(nanoseconds=int(FINAL_ACK_S * 1e9))):
+            self.get_logger().warning(
+                f"episode {self.episode}: not every subscriber of {topic.name} acknowledged "
+                f"its last message within {FINAL_ACK_S:g} s (a node stopped without leaving "
+                "the graph?)"
             )
 
     def _write_frame(self) -> None:

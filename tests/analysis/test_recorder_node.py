@@ -12,6 +12,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from numpy.testing import assert_allclose
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
@@ -211,6 +212,41 @@ def test_recorder_writes_what_was_published(context, tmp_path):
     assert_allclose([m.lower_n[0] for m in by_topic[topics.APPLIED.name]], 5000.0 + np.arange(N))
     assert [m.clock.nanosec for m in by_topic[topics.CLOCK.name]][:3] == [0, 16_666_667, 33_333_333]
     assert by_topic[topics.PATH.name][0].fuel_kg == 65.0
+
+
+def test_recorder_writes_what_it_received_but_had_not_taken_when_stopped(context, tmp_path):
+    """A signal ends the spin with messages received and not yet taken (an episode's last
+    state): closing the recording takes them, with the context already shut down."""
+    out = tmp_path / "run.mcap"
+    fake = FakeLander(context)
+    recorder = RecorderNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("output_path", value=str(out)),
+            Parameter("topics", value=[topics.STATE.name]),
+            Parameter("wait_for", value=[topics.STATE.name]),
+        ],
+    )
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(fake.node)
+    executor.add_node(recorder)
+    state_pub = fake.pubs[topics.STATE.name]
+    try:
+        assert spin_until(executor, lambda: recorder.ready, 30.0), "recorder never got ready"
+        for i in range(N):  # received by the recorder's reader, never spun: not taken
+            fake.publish_step(i)
+        assert state_pub.wait_for_all_acked(Duration(seconds=10.0)), "the reader did not ack"
+        assert recorder.writer.message_count == 0
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)  # what the signal handler does
+        recorder.close_recording()
+    finally:
+        recorder.destroy_node()
+        fake.node.destroy_node()
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        ticks = [m.decoded_message.tick for m in reader.iter_decoded_messages()]
+    assert ticks == list(range(N))
 
 
 def test_recorder_rejects_a_missing_output_path(context):

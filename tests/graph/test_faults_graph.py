@@ -124,10 +124,14 @@ def _readable(record: Path) -> dict[str, int]:
     return {channels[c].topic: n for c, n in counts.items()}
 
 
-def _states(record: Path) -> list:
+def _messages(record: Path, topic: str) -> list:
     from mcap_ros2.reader import read_ros2_messages
 
-    return [m.ros_msg for m in read_ros2_messages(str(record), topics=["/lander/state"])]
+    return [m.ros_msg for m in read_ros2_messages(str(record), topics=[topic])]
+
+
+def _states(record: Path) -> list:
+    return _messages(record, "/lander/state")
 
 
 def _run(tmp_path: Path, env: dict, *args: str) -> tuple[subprocess.CompletedProcess, dict]:
@@ -171,7 +175,9 @@ def test_kill_control_mid_flight_aborts_the_episode_naming_the_controller(tmp_pa
     assert episode["reason"].startswith("controller stopped: control killed by SIGKILL")
     assert "--fault kill:control@5s" in episode["reason"]
     assert episode["judged_by"] == "simulator"
-    assert 5.0 <= episode["t_f_measured_s"] < 5.1  # lockstep: the simulator waits for commands
+    # the kill lands once the bringup has seen t = 5 s; the controller may fly a few more ticks
+    # before it does (the bringup's reaction time, longer on a loaded machine)
+    assert episode["t_f_measured_s"] >= 5.0
     (lost,) = summary["lost_nodes"]
     assert (lost["node"], lost["role"], lost["fault"]) == (
         "control",
@@ -185,8 +191,15 @@ def test_kill_control_mid_flight_aborts_the_episode_naming_the_controller(tmp_pa
     assert "episode 1: ABORTED  (controller stopped" in done.stdout
     # the killed participant's shared memory was removed by the run itself
     assert summary["shm_removed"], "a SIGKILLed participant leaves shared memory"
-    ended = [s for s in _states(tmp_path / "run.mcap") if s.phase == PHASE_ENDED]
+    states = _states(tmp_path / "run.mcap")
+    ended = [s for s in states if s.phase == PHASE_ENDED]
     assert ended, "the recording holds the end of the episode"
+    assert ended[-1].t_s == pytest.approx(episode["t_f_measured_s"])
+    # lockstep: the simulator waits for commands, so it never stepped without one, before the
+    # kill or after it; every step it took is in the recording
+    applied = _messages(tmp_path / "run.mcap", "/lander/thrust_applied")
+    assert not [a.tick for a in applied if a.stale]
+    assert [a.tick for a in applied] == list(range(ended[-1].tick))
 
 
 def test_kill_guidance_at_release_flies_the_plan_it_gave_and_names_the_loss(tmp_path, child_env):
