@@ -202,7 +202,7 @@ class RecorderNode(Node):
         yet taken (an episode's last state and status among them); they are taken here. Taking
         works after the signal has shut the context down."""
         if hasattr(self, "writer") and not self.writer.closed:
-            for topic in list(getattr(self, "_recorded", ())):
+            for topic in self._recorded:
                 self._drain(topic)
             self.writer.close()
             print(

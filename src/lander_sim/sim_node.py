@@ -575,25 +575,25 @@ class SimNode(Node):
         msg.header.stamp = self._stamp()
         ended = self.phase is FlightPhase.ENDED
         if ended:  # the episode's last state and thrust reach every reader before its verdict
-            self._wait_acked(topics.STATE, self._state_pub)
-            self._wait_acked(topics.APPLIED, self._applied_pub)
+            self._wait_acked(self._state_pub)
+            self._wait_acked(self._applied_pub)
         self._status_pub.publish(msg)
         if ended:
-            self._wait_acked(topics.STATUS, self._status_pub)
+            self._wait_acked(self._status_pub)
             self.get_logger().info(
                 f"episode {self.episode}: {r.outcome.name.lower()} ({r.reason}); touchdown "
                 f"{r.touchdown_speed_m_s:.3f} m/s, miss {r.miss_3d_m:.3f} m, propellant "
                 f"{r.propellant_used_kg:.1f} kg"
             )
 
-    def _wait_acked(self, topic: topics.Topic, publisher) -> None:
+    def _wait_acked(self, publisher) -> None:
         """Wait (at most :data:`FINAL_ACK_S`) until every matched reader has acknowledged what
         ``publisher`` sent; say so when one has not."""
         if not publisher.wait_for_all_acked(Duration(nanoseconds=int(FINAL_ACK_S * 1e9))):
             self.get_logger().warning(
-                f"episode {self.episode}: not every subscriber of {topic.name} acknowledged "
-                f"its last message within {FINAL_ACK_S:g} s (a node stopped without leaving "
-                "the graph?)"
+                f"episode {self.episode}: not every subscriber of {publisher.topic_name} "
+                f"acknowledged its last message within {FINAL_ACK_S:g} s (a node stopped "
+                "without leaving the graph?)"
             )
 
     def _write_frame(self) -> None:
