@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import re
 import signal
 import subprocess
 import sys
@@ -163,6 +164,13 @@ def _run(tmp_path: Path, env: dict, *args: str) -> tuple[subprocess.CompletedPro
     return done, summary
 
 
+def _kill_time(effect: str, node: str) -> float:
+    """The time of a kill, from its fault's effect ("control killed at t = 5.02 s of ...")."""
+    found = re.match(rf"{node} killed at t = (\d+\.\d+) s of episode 1", effect)
+    assert found, effect
+    return float(found.group(1))
+
+
 def _lockstep(*args: str) -> tuple[str, ...]:
     return ("--mode", "lockstep", "--scenario", "table2-1", "--profile", "gfoldlander", *args)
 
@@ -175,9 +183,6 @@ def test_kill_control_mid_flight_aborts_the_episode_naming_the_controller(tmp_pa
     assert episode["reason"].startswith("controller stopped: control killed by SIGKILL")
     assert "--fault kill:control@5s" in episode["reason"]
     assert episode["judged_by"] == "simulator"
-    # the kill lands once the bringup has seen t = 5 s; the controller may fly a few more ticks
-    # before it does (the bringup's reaction time, longer on a loaded machine)
-    assert episode["t_f_measured_s"] >= 5.0
     (lost,) = summary["lost_nodes"]
     assert (lost["node"], lost["role"], lost["fault"]) == (
         "control",
@@ -186,7 +191,12 @@ def test_kill_control_mid_flight_aborts_the_episode_naming_the_controller(tmp_pa
     )
     (fault,) = summary["faults"]
     assert fault["spec"] == "kill:control@5s"
-    assert fault["effect"].startswith("control killed at t = 5.0")
+    t_kill = _kill_time(fault["effect"], "control")
+    assert t_kill == pytest.approx(lost["t_s"], abs=0.005)
+    # the bringup kills at the first state at or after 5 s that it looks at, and the episode
+    # ends after the kill; how many ticks the bringup is behind the simulator (and the
+    # controller flies before the signal lands) is the machine's load, not the run's behaviour
+    assert 5.0 <= t_kill <= episode["t_f_measured_s"] + 0.005
     assert "node lost: control (controller) killed by SIGKILL" in done.stdout
     assert "episode 1: ABORTED  (controller stopped" in done.stdout
     # the killed participant's shared memory was removed by the run itself
@@ -211,7 +221,8 @@ def test_kill_guidance_at_release_flies_the_plan_it_gave_and_names_the_loss(tmp_
     assert episode["outcome"] not in ("aborted", "not_flown"), episode["reason"]
     (lost,) = summary["lost_nodes"]
     assert (lost["node"], lost["fault"]) == ("guidance", "kill:guidance@0s")
-    assert summary["faults"][0]["effect"].startswith("guidance killed at t = 0.0")
+    # killed in flight, at the first flying state the bringup looks at
+    assert 0.0 <= _kill_time(summary["faults"][0]["effect"], "guidance") < episode["t_f_measured_s"]
     assert f"episode 1 {episode['outcome']}" in summary["faults"][0]["effect"]
     assert "node lost: guidance (guidance) killed by SIGKILL" in done.stdout
 
